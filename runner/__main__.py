@@ -1,0 +1,5 @@
+"""``python -m runner`` = ``cpg``."""
+
+from runner.cli import main
+
+raise SystemExit(main())

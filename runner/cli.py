@@ -1,0 +1,268 @@
+"""The ``cpg`` command line: ``cpg run experiments/X.toml`` and friends.
+
+Exit status: 0 success, 1 the experiment failed, 2 bad input (config errors,
+a refused run directory, bad arguments; nothing is written), 130 Ctrl-C.
+
+Subcommands are rows of ``COMMANDS``: a name, a help line, a function adding
+its arguments and a handler ``(args) -> int``. Add later ones (resume,
+replay, view, figures, report, bench) the same way.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import traceback
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+from runner.config import ConfigError
+from runner.experiments import EXPERIMENTS, resolve
+from runner.progress import Progress
+from runner.rundir import (
+    CONFIG,
+    MANIFEST,
+    RESULTS,
+    RunDir,
+    RunDirError,
+    default_path,
+    new_manifest,
+    now_iso,
+)
+from runner.schema import Config, dump_config, load_config
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def _version() -> str:
+    try:
+        return metadata.version("cpg-biped")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _err(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def _load(path: str, overrides: Sequence[str]) -> Config | None:
+    """The validated config, or None after printing every error to stderr."""
+    try:
+        return load_config(path, list(overrides))
+    except ConfigError as e:
+        for line in e.messages:
+            _err(line)
+        return None
+
+
+def _add_set(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY.PATH=VALUE",
+        help="override a config value, e.g. --set ctrnn.dt=0.05 or "
+        "--set 'ctrnn.tau_range=[0.5, 10]' (a TOML value; a bare word is a string); "
+        "repeatable",
+    )
+
+
+# ---------------------------------------------------------------------------
+# cpg validate
+
+
+def _args_validate(p: argparse.ArgumentParser) -> None:
+    p.add_argument("files", nargs="+", metavar="FILE", help="experiment TOML files")
+    _add_set(p)
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    bad = 0
+    for path in args.files:
+        if _load(path, args.set) is None:
+            bad += 1
+        else:
+            print(f"{path}: ok")
+    return EXIT_USAGE if bad else EXIT_OK
+
+
+# ---------------------------------------------------------------------------
+# cpg show
+
+
+def _args_show(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="FILE", help="experiment TOML file")
+    _add_set(p)
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    cfg = _load(args.file, args.set)
+    if cfg is None:
+        return EXIT_USAGE
+    sys.stdout.write(dump_config(cfg))
+    return EXIT_OK
+
+
+# ---------------------------------------------------------------------------
+# cpg run
+
+
+def _args_run(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="FILE", help="experiment TOML file (experiments/*.toml)")
+    _add_set(p)
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="run directory (default: runs/<experiment.name>-YYYYMMDD-HHMMSS)",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="reuse a non-empty run directory, deleting its contents first",
+    )
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    # Everything that can be wrong with the input is checked before the run
+    # directory is touched.
+    cfg = _load(args.file, args.set)
+    if cfg is None:
+        return EXIT_USAGE
+    kind = cfg.experiment.kind
+    try:
+        experiment = resolve(kind)
+    except (ImportError, AttributeError) as e:
+        _err(f"cpg: experiment {kind!r} is not available: {type(e).__name__}: {e}")
+        return EXIT_FAILED
+    out = Path(args.out) if args.out else default_path(cfg.experiment.name)
+    try:
+        rundir = RunDir.create(out, force=args.force)
+    except (RunDirError, OSError) as e:
+        _err(f"cpg: {e}")
+        return EXIT_USAGE
+    return execute(cfg, rundir, experiment, args.argv, quiet=args.quiet)
+
+
+def execute(
+    cfg: Config,
+    rundir: RunDir,
+    experiment: Callable[..., Mapping],
+    argv: Sequence[str],
+    quiet: bool = False,
+) -> int:
+    """Run ``experiment`` in ``rundir``: config and manifest first, results,
+    timings and status after. Returns the exit status."""
+    from runner.taichi_env import init_taichi
+
+    start = time.monotonic()
+    rundir.write_text(CONFIG, dump_config(cfg))
+    e = cfg.experiment
+    rundir.write_json(MANIFEST, new_manifest(e.seed, e.kind, e.name, argv))
+    progress = Progress(quiet=quiet)
+    timings: dict[str, object] = {}
+
+    def finish(status: str, **fields: object) -> None:
+        timings["phases_s"] = progress.timings
+        timings["total_s"] = time.monotonic() - start
+        rundir.update_manifest(status=status, finished=now_iso(), timings=timings, **fields)
+
+    try:
+        t0 = time.monotonic()
+        init_taichi(e.threads, quiet=quiet)
+        timings["taichi_init_s"] = time.monotonic() - t0
+        results = experiment(cfg, rundir, progress)
+        if results is None:
+            results = {}
+        if not isinstance(results, Mapping):
+            raise TypeError(f"experiment returned {type(results).__name__}, expected a dict")
+        rundir.write_json(RESULTS, results)
+    except KeyboardInterrupt:
+        finish("interrupted", error="KeyboardInterrupt")
+        progress.error(f"cpg: interrupted; partial run in {rundir.path}")
+        return EXIT_INTERRUPTED
+    except Exception as exc:
+        message = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        rundir.write_text("error.log", traceback.format_exc())
+        finish("failed", error=message)
+        progress.error(f"cpg: run failed: {message} (traceback in {rundir.path / 'error.log'})")
+        return EXIT_FAILED
+    finish("complete")
+    progress.log(f"run complete: {rundir.path}")
+    return EXIT_OK
+
+
+# ---------------------------------------------------------------------------
+# The command table.
+
+
+@dataclass(frozen=True)
+class Command:
+    name: str
+    help: str
+    description: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    handler: Callable[[argparse.Namespace], int]
+
+
+COMMANDS: tuple[Command, ...] = (
+    Command(
+        "run",
+        "run an experiment into a new run directory",
+        "Validate FILE, create the run directory (config.toml and manifest.json "
+        "first), run the experiment and write results.json.",
+        _args_run,
+        cmd_run,
+    ),
+    Command(
+        "validate",
+        "check experiment files without running anything",
+        "Print 'FILE: ok' for each valid file and every error of the others "
+        "(exit status 2 if any is bad).",
+        _args_validate,
+        cmd_validate,
+    ),
+    Command(
+        "show",
+        "print the resolved config (defaults and --set applied)",
+        "Print FILE as the fully resolved TOML that `cpg run` would write as config.toml.",
+        _args_show,
+        cmd_show,
+    ),
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    kinds = ", ".join(EXPERIMENTS)
+    parser = argparse.ArgumentParser(
+        prog="cpg",
+        description="Adaptive center-crossing CTRNN CPGs for bipeds "
+        "(Santos & Campo 2012): experiment runner.",
+        epilog=f"experiment kinds: {kinds}. Example: cpg run experiments/fig1_initial_conditions"
+        ".toml --set experiment.seed=3 --out runs/try",
+    )
+    parser.add_argument("--version", action="version", version=f"cpg {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for c in COMMANDS:
+        p = sub.add_parser(c.name, help=c.help, description=c.description)
+        c.add_arguments(p)
+        p.set_defaults(handler=c.handler)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``cpg`` and ``python -m runner``; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # --help, --version, usage errors
+        return e.code if isinstance(e.code, int) else EXIT_USAGE
+    if not getattr(args, "handler", None):
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    args.argv = ["cpg", *argv]
+    return args.handler(args)

@@ -1,0 +1,49 @@
+"""Taichi initialisation for the runner: once per process, on the CPU.
+
+Nothing calls ``ti.init`` at import time (docs/architecture.md); the CLI calls
+``init_taichi`` before running an experiment.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+
+_initialised: dict[str, int] = {}
+
+
+def init_taichi(threads: int = 0, quiet: bool = False) -> bool:
+    """``ti.init`` on the CPU with the offline kernel cache, f32 and warnings only.
+
+    Args:
+        threads: CPU threads for Taichi's parallel loops, 0 = all cores.
+        quiet: hide Taichi's banner lines ("[Taichi] version ...", "Starting on").
+
+    Idempotent: a second call (or a process where Taichi is already
+    initialised, e.g. by the test fixture) changes nothing. Returns True if
+    this call initialised Taichi. Results never depend on the thread count.
+    """
+    if quiet:
+        os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
+    import taichi as ti
+    from taichi.lang import impl
+
+    if _initialised or impl.get_runtime().prog is not None:
+        return False
+    n = threads or os.cpu_count() or 1
+    banner = contextlib.redirect_stdout(io.StringIO()) if quiet else contextlib.nullcontext()
+    with banner:
+        _init(ti, n)
+    _initialised["threads"] = n
+    return True
+
+
+def _init(ti, n: int) -> None:
+    ti.init(
+        arch=ti.cpu,
+        cpu_max_num_threads=n,
+        offline_cache=True,
+        default_fp=ti.f32,
+        log_level=ti.WARN,
+    )
