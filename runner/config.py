@@ -140,13 +140,12 @@ class Locator:
 
     A line scanner, not a parser: it follows ``[table]`` and ``[[array]]``
     headers and ``key = value`` lines, skipping multi-line strings. Paths it
-    cannot see (inside inline tables, multi-line arrays) fall back to the line
-    of the enclosing ``key =`` assignment.
+    cannot see (inside inline tables, multi-line arrays, keys not in the file)
+    fall back to the nearest enclosing path it has seen.
     """
 
     def __init__(self, text: str = ""):
         self.lines: dict[str, int] = {}
-        self.assigned: set[str] = set()  # paths given by `key = value` lines
         self._scan(text)
 
     def _scan(self, text: str) -> None:
@@ -173,7 +172,6 @@ class Locator:
                 parts = table + _split_key(kv.group(1))
                 for i in range(len(table) + 1, len(parts) + 1):
                     self.lines.setdefault(self._join(parts[:i]), lineno)
-                self.assigned.add(self._join(parts))
                 rest = kv.group(2)
                 for quote in ('"""', "'''"):
                     if rest.count(quote) % 2 == 1:
@@ -192,17 +190,15 @@ class Locator:
         return ".".join(parts)
 
     def line(self, path: str) -> int | None:
-        if path in self.lines:
-            return self.lines[path]
-        # Walk up: an element of an array or a key of an inline table lives on
-        # the line of the assignment that contains it.
-        while True:
-            parent = _parent(path)
-            if parent is None:
-                return None
-            if parent in self.assigned:
-                return self.lines.get(parent)
-            path = parent
+        # Walk up: an array element or a key of an inline table is on the line
+        # of the assignment containing it; a key missing from a table is
+        # reported at the table's header.
+        p: str | None = path
+        while p is not None:
+            if p in self.lines:
+                return self.lines[p]
+            p = _parent(p)
+        return None
 
 
 def _parent(path: str) -> str | None:
@@ -229,6 +225,14 @@ class Source:
             p = _parent(p)
         line = self.locator.line(path)
         return f"{self.name}:{line}" if line else self.name
+
+    def order(self, path: str) -> tuple[int, int]:
+        """Sort key: file errors by line, then those without a line, then --set."""
+        where = self.where(path)
+        if where == "--set":
+            return (2, 0)
+        line = self.locator.line(path)
+        return (0, line) if line else (1, 0)
 
     def format(self, path: str, message: str) -> str:
         return f"{self.where(path)}: {path}: {message}" if path else f"{self.name}: {message}"
@@ -402,12 +406,13 @@ class _Walker:
             raise TypeError(f"{path}: unsupported config field type {tp!r}")
         if not ok:
             return self.error(path, f"expected {_nouns(tp)[0]}, got {_describe(value)}")
-        if tp is float:
-            value = float(value)
         choices = m.valid_choices()
         if choices is not None:
             return self.check_choice(value, choices, path)
-        return self.check_bounds(value, path, m)
+        # Bounds first, so the message shows the value as written.
+        if self.check_bounds(value, path, m) is _INVALID:
+            return _INVALID
+        return float(value) if tp is float else value
 
     def check_choice(self, value: Any, choices: tuple, path: str) -> Any:
         if not isinstance(value, str):
@@ -497,33 +502,37 @@ def apply_overrides(raw: dict, overrides: Sequence[str]) -> tuple[dict, list[str
         except ValueError as e:
             errors.append(str(e))
             continue
-        node: Any = raw
-        for i, part in enumerate(parts[:-1]):
-            here = _dotted(parts[: i + 1])
-            if isinstance(part, int):
-                if not isinstance(node, list) or part >= len(node):
-                    errors.append(f"--set: {here}: no such element in the file")
-                    break
-                node = node[part]
-            elif isinstance(node, dict):
-                node = node.setdefault(part, {})
-            else:
-                errors.append(f"--set: {here}: cannot set a key inside {_describe(node)}")
-                break
+        trial = _deepcopy(raw)  # a failed override leaves no half-made tables behind
+        error = _set_path(trial, parts, dotted, value)
+        if error:
+            errors.append(error)
         else:
-            last = parts[-1]
-            if isinstance(last, int):
-                if not isinstance(node, list) or last >= len(node):
-                    errors.append(f"--set: {dotted}: no such element in the file")
-                    continue
-                node[last] = value
-            elif isinstance(node, dict):
-                node[last] = value
-            else:
-                errors.append(f"--set: {dotted}: cannot set a key inside {_describe(node)}")
-                continue
+            raw = trial
             paths.append(dotted)
     return raw, paths, errors
+
+
+def _set_path(raw: dict, parts: list[str | int], dotted: str, value: Any) -> str | None:
+    """Set ``raw[parts...] = value`` in place; returns an error line or None."""
+    node: Any = raw
+    for i, part in enumerate(parts[:-1]):
+        here = _dotted(parts[: i + 1])
+        if isinstance(part, int):
+            if not isinstance(node, list) or part >= len(node):
+                return f"--set: {here}: no such element in the file"
+            node = node[part]
+        elif isinstance(node, dict):
+            node = node.setdefault(part, {})
+        else:
+            return f"--set: {_dotted(parts[:i])}: cannot set a key inside {_describe(node)}"
+    last = parts[-1]
+    if isinstance(last, int):
+        if not isinstance(node, list) or last >= len(node):
+            return f"--set: {dotted}: no such element in the file"
+    elif not isinstance(node, dict):
+        return f"--set: {_dotted(parts[:-1])}: cannot set a key inside {_describe(node)}"
+    node[last] = value
+    return None
 
 
 def _deepcopy(v: Any) -> Any:
@@ -568,7 +577,8 @@ def build(cls: type, raw: dict, source: Source) -> Any:
     walker = _Walker()
     obj = walker.build(cls, raw, "")
     if walker.errors:
-        raise ConfigError([source.format(path, msg) for path, msg in walker.errors])
+        ordered = sorted(walker.errors, key=lambda e: source.order(e[0]))  # stable
+        raise ConfigError([source.format(path, msg) for path, msg in ordered])
     return obj
 
 
@@ -591,7 +601,7 @@ def load(
     try:
         obj = build(cls, raw, source)
     except ConfigError as e:
-        errors.extend(e.messages)
+        errors = e.messages + errors  # malformed --set arguments last
     if errors:
         raise ConfigError(errors)
     return obj

@@ -102,6 +102,14 @@ class Fig1:
     search_seeds: int = field(
         default=2000, metadata=meta(doc="candidate networks the deterministic search tries", ge=1)
     )
+    search_starts: int = field(
+        default=10,
+        metadata=meta(doc="initial states per candidate in the search's screening pass", ge=1),
+    )
+    min_attractors: int = field(
+        default=3,
+        metadata=meta(doc="distinct center-crossing attractors the chosen network needs", ge=1),
+    )
 
 
 @dataclass(frozen=True)
@@ -118,6 +126,14 @@ class Fig2:
         default=500.0, metadata=meta(doc="simulated before measuring", unit=_NTU, ge=0)
     )
     window: float = field(default=100.0, metadata=meta(doc="measured span", unit=_NTU, gt=0))
+    period_tolerance: float = field(
+        default=0.25,
+        metadata=meta(
+            doc="a noisy run keeps the limit cycle when its period is within this relative "
+            "distance of the noise-free period (and its amplitude at least half)",
+            gt=0,
+        ),
+    )
 
     def check(self) -> list[tuple[str, str]]:
         return [] if self.variances else [("variances", "must not be empty")]
