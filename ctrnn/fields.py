@@ -10,6 +10,7 @@ import taichi as ti
 
 from ctrnn import kernels
 from ctrnn.api import Params, check_state0
+from ctrnn.reference import initial_bias
 from ctrnn.settings import Settings
 
 
@@ -41,7 +42,7 @@ class CTRNNFields:
         self.neuron_bias = ti.field(ti.f32, shape=(n_envs, n_neurons))
 
     def load(self, params: Params, state0, settings: Settings) -> None:
-        """Copy parameters and y(0) in; theta(0) per the variant (Eq. 2 computed in float32)."""
+        """Copy parameters and y(0) in; theta(0) per the variant (Eq. 2 in float64, rounded)."""
         if (params.n_nets, params.n_neurons) != (self.n_envs, self.n_neurons):
             raise ValueError(
                 f"params are [{params.n_nets}, {params.n_neurons}], "
@@ -53,9 +54,7 @@ class CTRNNFields:
         self.neuron_input.from_numpy(params.external_input.astype(np.float32))
         self.net_id.from_numpy(params.net_id)
         self.neuron_y.from_numpy(y0.astype(np.float32))
-        self.neuron_bias.from_numpy(params.bias.astype(np.float32))
-        if settings.spec.bias_from_weights:
-            kernels.kernel_center_crossing_bias(self)
+        self.neuron_bias.from_numpy(initial_bias(params, settings).astype(np.float32))
 
     def advance(self, n_steps: int, settings: Settings, step0: int = 0) -> None:
         """Run ``n_steps`` steps (absolute indices ``step0 ...``) in place."""

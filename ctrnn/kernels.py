@@ -163,16 +163,6 @@ def func_store_network(fields: ti.template(), i_e, y, bias):
 
 
 @ti.kernel
-def kernel_center_crossing_bias(fields: ti.template()):
-    """Set every network's ``neuron_bias`` to Eq. 2 of its ``synapse_weight``."""
-    for i_e in range(fields.n_envs):
-        _, _, weight, _, _ = func_load_network(fields, i_e, 1.0)
-        bias = func_center_crossing_bias(weight)
-        for i_n in ti.static(range(fields.n_neurons)):
-            fields.neuron_bias[i_e, i_n] = bias[i_n]
-
-
-@ti.kernel
 def kernel_advance(
     fields: ti.template(),
     n_steps: ti.i32,
@@ -241,7 +231,6 @@ def kernel_simulate(
     seed: ti.u32,
     adapt: ti.i32,
     rule: ti.i32,
-    center_crossing: ti.i32,
     n_neurons: ti.template(),
 ):
     """Simulate a batch of networks (ndarrays, [i_e, ...]); host wrapper ``ctrnn.simulate``.
@@ -263,8 +252,6 @@ def kernel_simulate(
             inp[i_post] = external_input[i_e, i_post]
             for i_pre in ti.static(range(n)):
                 weight_e[i_post, i_pre] = weight[i_e, i_post, i_pre]
-        if center_crossing != 0:
-            bias = func_center_crossing_bias(weight_e)
         ident = net_id[i_e]
         acc = ti.Vector.zero(ti.f64, n)
         lo = ti.Vector.zero(ti.f64, n) + 2.0  # outputs lie in (0, 1)

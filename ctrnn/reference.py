@@ -85,7 +85,11 @@ def step(y, bias, params: Params, settings: Settings, step_index: int):
 
 
 def initial_bias(params: Params, settings: Settings) -> np.ndarray:
-    """theta(0): Eq. 2 for "center_crossing", else the caller's ``params.bias``."""
+    """theta(0), [n_nets, n_neurons] float64: Eq. 2 for "center_crossing", else ``params.bias``.
+
+    Both implementations start from this (Taichi rounds it to float32), so theta(0) is one
+    rounding apart and never depends on how a kernel was compiled.
+    """
     if settings.spec.bias_from_weights:
         return center_crossing_bias(params.weight)
     return params.bias.copy()

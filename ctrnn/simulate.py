@@ -8,6 +8,7 @@ import numpy as np
 
 from ctrnn import kernels
 from ctrnn.api import FULL_TRAJECTORY, Params, Record, Result, Summary, check_state0
+from ctrnn.reference import initial_bias
 from ctrnn.settings import Settings
 
 _I32_MAX = 2**31 - 1
@@ -56,7 +57,7 @@ def simulate(
     kernels.kernel_simulate(
         _f32(params.weight),
         _f32(params.tau),
-        _f32(params.bias),
+        _f32(initial_bias(params, settings)),
         _f32(params.external_input),
         np.ascontiguousarray(params.net_id, dtype=np.uint32),
         _f32(y0),
@@ -80,7 +81,6 @@ def simulate(
         seed,
         adapt,
         rule,
-        int(settings.spec.bias_from_weights),
         n,
     )
     if not n_rec:
