@@ -6,9 +6,10 @@ Everything here reads recorded neuron outputs ``[..., n_steps, n_neurons]``
 - ``classify``: fixed point vs oscillation, by the peak-to-peak range of the
   outputs over the window (``FIXED_POINT_RANGE``).
 - ``attractor_signature`` / ``count_attractors``: distinct attractors, compared
-  by phase-independent invariants (per-neuron min, max and mean over the
-  window), so that two starts that land on the same limit cycle at different
-  phases count once.
+  by phase-independent invariants (per-neuron min and max over the window), so
+  that two starts that land on the same limit cycle at different phases count
+  once. (A mean would depend on the phase unless the window spans a whole
+  number of periods.)
 - ``dominant_period``: the period of one output, from the spectral peak of the
   window (Hann window, parabolic interpolation between bins), with the share
   of the signal's power near that peak as a measure of how periodic it is.
@@ -21,7 +22,7 @@ import numpy as np
 # An output that moves less than this over the whole window is at rest. The
 # outputs live in (0, 1); float32 rounding of a settled trajectory is ~1e-7.
 FIXED_POINT_RANGE = 1e-3
-# Two attractors are the same when their invariants (min/max/mean per neuron)
+# Two attractors are the same when their invariants (min/max per neuron)
 # differ by less than this (outputs in (0, 1)). Window-edge effects on a limit
 # cycle's observed min/max stay below it when the window spans several cycles.
 ATTRACTOR_TOL = 2e-2
@@ -40,10 +41,8 @@ def classify(outputs: np.ndarray, tol: float = FIXED_POINT_RANGE) -> np.ndarray:
 
 def attractor_signature(outputs: np.ndarray) -> np.ndarray:
     """Phase-independent invariants of each trajectory's attractor:
-    per-neuron (min, max, mean) over the window. ``[..., T, N] -> [..., 3N]``."""
-    return np.concatenate(
-        [outputs.min(axis=-2), outputs.max(axis=-2), outputs.mean(axis=-2)], axis=-1
-    )
+    per-neuron (min, max) over the window. ``[..., T, N] -> [..., 2N]``."""
+    return np.concatenate([outputs.min(axis=-2), outputs.max(axis=-2)], axis=-1)
 
 
 def count_attractors(outputs: np.ndarray, tol: float = ATTRACTOR_TOL) -> tuple[int, np.ndarray]:

@@ -161,7 +161,17 @@ class Census:
     window: float = field(default=50.0, metadata=meta(doc="measured span", unit=_NTU, gt=0))
     activity_threshold: float = field(
         default=0.05,
-        metadata=meta(doc="output range (max - min) above which a neuron is active", ge=0),
+        metadata=meta(
+            doc="summed |change of output| over the window above which a neuron is active",
+            ge=0,
+        ),
+    )
+    initial_state_range: float = field(
+        default=16.0, metadata=meta(doc="initial states drawn uniformly in +-range", gt=0)
+    )
+    adaptive_initial_bias: Literal["random", "center_crossing"] = field(
+        default="random",
+        metadata=meta(doc="where the adaptive networks' biases start (random: as in the GA)"),
     )
     settings: tuple[CensusSetting, ...] = field(
         default=(CensusSetting(5, (0.5, 10.0)), CensusSetting(6, (0.5, 5.0))),

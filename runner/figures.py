@@ -1,0 +1,108 @@
+"""Static figures from saved data only (headless matplotlib, Agg).
+
+Each function reads arrays an experiment already wrote (or is writing) and
+saves ``figures/<name>.png``; nothing here simulates. PNG metadata is pinned so
+the same data gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+_PNG_META = {"Software": None}
+_DPI = 110
+
+
+def _save(rundir, fig, name: str) -> None:
+    with rundir.atomic_path(f"figures/{name}.png") as tmp:
+        fig.savefig(tmp, format="png", dpi=_DPI, metadata=_PNG_META)
+    plt.close(fig)
+
+
+def _examples(rows: list[dict], variant: str, n: int = 3) -> list[int]:
+    """Up to ``n`` starts of ``variant`` showing different attractors (first of each)."""
+    seen, picks = set(), []
+    for r in rows:
+        if r["variant"] == variant and r["attractor"] not in seen:
+            seen.add(r["attractor"])
+            picks.append(r["start"])
+    for r in rows:  # fill up with further starts when there are fewer attractors
+        if len(picks) >= n:
+            break
+        if r["variant"] == variant and r["start"] not in picks:
+            picks.append(r["start"])
+    return picks[:n]
+
+
+def fig1(rundir, data: dict, rows: list[dict]) -> None:
+    """Fig. 1 (a-f): phase plots of the two plotted nodes, three starts each,
+    center-crossing (top) and adaptive (bottom)."""
+    i, j = (int(n) for n in data["nodes"])
+    fig, axes = plt.subplots(2, 3, figsize=(10, 6.4), sharex=True, sharey=True)
+    for row, (variant, title) in enumerate(
+        [("center_crossing", "center-crossing"), ("adaptive", "adaptive")]
+    ):
+        phase = data[f"{variant}_phase"]
+        for col, start in enumerate(_examples(rows, variant)):
+            ax = axes[row, col]
+            ax.plot(phase[start, :, 0], phase[start, :, 1], lw=0.6, color="C0")
+            ax.plot(phase[start, 0, 0], phase[start, 0, 1], "o", color="C3", ms=3)
+            ax.plot(phase[start, -1, 0], phase[start, -1, 1], "s", color="k", ms=3)
+            r = next(r for r in rows if r["variant"] == variant and r["start"] == start)
+            kind = "limit cycle" if r["oscillating"] else "fixed point"
+            ax.set_title(f"{'abcdef'[3 * row + col]}) {title}, start {start}: {kind}", fontsize=8)
+            ax.set_xlim(0, 1)
+            ax.set_ylim(0, 1)
+    for ax in axes[-1]:
+        ax.set_xlabel(f"output of node {i}")
+    for ax in axes[:, 0]:
+        ax.set_ylabel(f"output of node {j}")
+    fig.suptitle("Fig. 1: robustness against initial conditions (o start, ■ end)")
+    fig.tight_layout()
+    _save(rundir, fig, "fig1")
+
+
+def fig2(rundir, data: dict, variances: list[float]) -> None:
+    """Fig. 2: phase plots of the plotted nodes per noise variance (rows) and run
+    (columns, up to three)."""
+    phase = data["phase"]  # [n_var, n_runs, T, 2]
+    n_var, n_runs = phase.shape[:2]
+    cols = min(n_runs, 3)
+    fig, axes = plt.subplots(n_var, cols, figsize=(3.3 * cols, 3.0 * n_var), squeeze=False)
+    i, j = (int(n) for n in data["nodes"])
+    for a, var in enumerate(variances):
+        for b in range(cols):
+            ax = axes[a, b]
+            ax.plot(phase[a, b, :, 0], phase[a, b, :, 1], lw=0.4)
+            ax.set_title(f"variance {var:g}, run {b}", fontsize=8)
+            ax.set_xlim(0, 1)
+            ax.set_ylim(0, 1)
+            ax.set_xlabel(f"node {i}", fontsize=7)
+            ax.set_ylabel(f"node {j}", fontsize=7)
+    fig.suptitle("Fig. 2: the adaptive network under Gaussian node noise")
+    fig.tight_layout()
+    _save(rundir, fig, "fig2")
+
+
+def census(rundir, settings: list[dict]) -> None:
+    """Bar chart of the fraction of oscillating networks per variant and setting."""
+    names = list(settings[0]["fraction_oscillating"])
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    width = 0.8 / len(settings)
+    x = np.arange(len(names))
+    for k, s in enumerate(settings):
+        values = [s["fraction_oscillating"][n] for n in names]
+        label = f"N = {s['n_neurons']}, tau in {list(s['tau_range'])}"
+        bars = ax.bar(x + k * width, values, width, label=label)
+        ax.bar_label(bars, fmt="%.3f", fontsize=7)
+    ax.set_xticks(x + width * (len(settings) - 1) / 2, names, fontsize=8)
+    ax.set_ylabel("fraction oscillating")
+    ax.set_ylim(0, 1.05)
+    ax.legend(fontsize=8)
+    ax.set_title("Oscillation census (Mathayomchan & Beer 2002 protocol)")
+    fig.tight_layout()
+    _save(rundir, fig, "census")
