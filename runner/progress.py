@@ -145,6 +145,10 @@ class Task:
         self.close(failed=exc_type is not None)
 
     @property
+    def _finished(self) -> bool:  # the end line follows; no periodic line for it
+        return self.total is not None and self.done >= self.total
+
+    @property
     def elapsed(self) -> float:
         return self.progress.clock() - self._start
 
@@ -161,7 +165,7 @@ class Task:
         now = p.clock()
         if p.tty:
             self._draw()
-        elif now - self._last_print >= p.interval:
+        elif now - self._last_print >= p.interval and not self._finished:
             self._last_print = now
             p._write(self.line() + "\n")
 

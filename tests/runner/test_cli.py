@@ -1,0 +1,262 @@
+"""The cpg CLI end to end (in process and as a subprocess) and the Progress reporter."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from runner import cli
+from runner.experiments import EXPERIMENTS
+from runner.progress import Progress, format_duration
+from runner.schema import load_config
+
+ROOT = Path(__file__).resolve().parents[2]
+GOOD = '[experiment]\nkind = "tiny"\nseed = 3\n\n[ctrnn]\nn_neurons = 4\n'
+
+
+def tiny(config, rundir, progress):
+    """A test-only experiment: counts, writes a file, returns results."""
+    with progress.task("count", total=3) as t:
+        for i in range(3):
+            t.advance(1, best=0.5 * i)
+    with progress.phase("write"):
+        rundir.write_npz("data.npz", x=np.arange(config.ctrnn.n_neurons))
+    return {"seed": config.experiment.seed, "score": float("nan"), "n": np.int64(4)}
+
+
+def boom(config, rundir, progress):
+    raise ValueError("bad things\nsecond line")
+
+
+def interrupted(config, rundir, progress):
+    raise KeyboardInterrupt
+
+
+@pytest.fixture
+def env(tmp_path, monkeypatch):
+    """A temp cwd with good.toml and the test experiments registered."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setitem(EXPERIMENTS, "tiny", tiny)
+    monkeypatch.setitem(EXPERIMENTS, "boom", boom)
+    monkeypatch.setitem(EXPERIMENTS, "interrupted", interrupted)
+    (tmp_path / "good.toml").write_text(GOOD)
+    return tmp_path
+
+
+def manifest(d: Path) -> dict:
+    return json.loads((d / "manifest.json").read_text())
+
+
+def test_run_writes_a_complete_run_directory(env, capsys):
+    assert cli.main(["run", "good.toml", "--out", "out", "--set", "experiment.seed=5"]) == 0
+    out = env / "out"
+    assert sorted(p.name for p in out.iterdir()) == [
+        "config.toml",
+        "data.npz",
+        "manifest.json",
+        "results.json",
+    ]
+    assert json.loads((out / "results.json").read_text()) == {"n": 4, "score": None, "seed": 5}
+    m = manifest(out)
+    assert m["status"] == "complete" and m["experiment"] == {
+        "kind": "tiny",
+        "name": "good",
+        "seed": 5,
+    }
+    assert m["argv"] == ["cpg", "run", "good.toml", "--out", "out", "--set", "experiment.seed=5"]
+    assert set(m["timings"]["phases_s"]) == {"count", "write"} and m["timings"]["total_s"] > 0
+    resolved = load_config(out / "config.toml")
+    assert resolved == load_config("good.toml", ["experiment.seed=5"])
+    printed = capsys.readouterr()
+    assert "count 3/3 100%" in printed.out and "best=1" in printed.out
+    assert printed.out.endswith("run complete: out\n") and printed.err == ""
+
+
+def test_default_run_directory(env):
+    assert cli.main(["run", "good.toml", "--quiet"]) == 0
+    (run,) = (env / "runs").iterdir()
+    assert run.name.startswith("good-") and len(run.name) == len("good-20261213-101500")
+
+
+def test_quiet_prints_nothing(env, capsys):
+    assert cli.main(["run", "good.toml", "--out", "q", "--quiet"]) == 0
+    assert capsys.readouterr() == ("", "")
+
+
+def test_existing_run_directory_is_refused_then_forced(env, capsys):
+    (env / "out").mkdir()
+    (env / "out" / "old.txt").write_text("x")
+    assert cli.main(["run", "good.toml", "--out", "out", "-q"]) == 2
+    assert capsys.readouterr().err == (
+        "cpg: out: run directory exists and is not empty (use --force to replace it)\n"
+    )
+    assert [p.name for p in (env / "out").iterdir()] == ["old.txt"]
+    assert cli.main(["run", "good.toml", "--out", "out", "-q", "--force"]) == 0
+    assert not (env / "out" / "old.txt").exists() and manifest(env / "out")["status"] == "complete"
+
+
+def test_bad_input_prints_every_error_and_writes_nothing(env, capsys):
+    (env / "bad.toml").write_text('[experiment]\nkind = "tiny"\n[ctrnn]\ndtt = 1\ndt = -1\n')
+    code = cli.main(["run", "bad.toml", "--set", "ctrnn.variant=adaptiv", "--out", "never"])
+    assert code == 2
+    assert capsys.readouterr() == (
+        "",
+        "bad.toml:4: ctrnn.dtt: unknown key (did you mean 'dt'?)\n"
+        "bad.toml:5: ctrnn.dt: must be > 0, got -1\n"
+        "--set: ctrnn.variant: unknown variant 'adaptiv' "
+        "(valid: plain, center_crossing, adaptive)\n",
+    )
+    assert cli.main(["run", "missing.toml"]) == 2
+    assert capsys.readouterr().err == "missing.toml: no such file\n"
+    assert sorted(p.name for p in env.iterdir()) == ["bad.toml", "good.toml"]
+
+
+def test_failed_experiment(env, capsys):
+    (env / "boom.toml").write_text('[experiment]\nkind = "boom"\n')
+    assert cli.main(["run", "boom.toml", "--out", "b"]) == 1
+    err = capsys.readouterr().err
+    assert (
+        err == f"cpg: run failed: ValueError: bad things (traceback in {Path('b', 'error.log')})\n"
+    )
+    m = manifest(env / "b")
+    assert m["status"] == "failed" and m["error"] == "ValueError: bad things"
+    assert "Traceback" in (env / "b" / "error.log").read_text()
+    assert not (env / "b" / "results.json").exists()
+
+
+def test_interrupted_experiment(env, capsys):
+    (env / "int.toml").write_text('[experiment]\nkind = "interrupted"\n')
+    assert cli.main(["run", "int.toml", "--out", "i", "-q"]) == 130
+    assert capsys.readouterr().err == "cpg: interrupted; partial run in i\n"
+    assert manifest(env / "i")["status"] == "interrupted"
+
+
+def test_validate(env, capsys):
+    (env / "bad.toml").write_text('[experiment]\nkind = "tiny"\nseed = -1\n')
+    assert cli.main(["validate", "good.toml"]) == 0
+    assert capsys.readouterr().out == "good.toml: ok\n"
+    assert cli.main(["validate", "good.toml", "bad.toml"]) == 2
+    assert capsys.readouterr() == (
+        "good.toml: ok\n",
+        "bad.toml:3: experiment.seed: must be >= 0, got -1\n",
+    )
+
+
+def test_show_prints_resolved_config(env, capsys):
+    assert cli.main(["show", "good.toml", "--set", "ctrnn.dt=0.05"]) == 0
+    text = capsys.readouterr().out
+    assert "dt = 0.05\n" in text and 'name = "good"\n' in text and "[[census.settings]]" in text
+
+
+def test_usage_errors_and_help(env, capsys):
+    assert cli.main([]) == 2
+    assert "run" in capsys.readouterr().err
+    assert cli.main(["frobnicate"]) == 2
+    assert cli.main(["run", "--help"]) == 0
+    assert "--set KEY.PATH=VALUE" in capsys.readouterr().out
+    assert cli.main(["--version"]) == 0
+    assert capsys.readouterr().out.startswith("cpg ")
+
+
+def _python(args, cwd, **kw):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run(
+        [sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=120, **kw
+    )
+
+
+def test_subprocess_python_m_runner(tmp_path):
+    (tmp_path / "bad.toml").write_text(
+        '[experiment]\nkind = "fig1_initial_conditions"\nseed = "x"\n'
+    )
+    r = _python(["-m", "runner", "validate", "bad.toml"], tmp_path)
+    assert (r.returncode, r.stdout) == (2, "")
+    assert r.stderr == "bad.toml:3: experiment.seed: expected an integer, got string 'x'\n"
+    r = _python(["-m", "runner", "run", "bad.toml", "--set", "experiment.name=foo"], tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
+
+
+def test_subprocess_run_end_to_end(tmp_path):
+    # A real process (real ti.init) with the test experiment registered by path.
+    (tmp_path / "t.toml").write_text(GOOD)
+    code = (
+        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+        "from runner.experiments import EXPERIMENTS\n"
+        "EXPERIMENTS['tiny'] = 'test_cli:tiny'\n"
+        "from runner.cli import main\n"
+        "raise SystemExit(main(['run', 't.toml', '--out', 'o']))\n"
+    )
+    r = _python(["-c", code], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "run complete: o" in r.stdout
+    assert "count: started (3 to do)" in r.stdout  # not a terminal: plain lines
+    assert manifest(tmp_path / "o")["status"] == "complete"
+
+
+# ---------------------------------------------------------------------------
+# Progress
+
+
+class FakeClock:
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_progress_plain_lines_are_periodic():
+    clock, out = FakeClock(), io.StringIO()
+    p = Progress(stream=out, tty=False, interval=10.0, clock=clock)
+    with p.task("search", total=100) as t:
+        for _ in range(100):
+            clock.t += 0.5
+            t.advance(1, best=3.25)
+    lines = out.getvalue().splitlines()
+    assert lines[0] == "search: started (100 to do)"
+    assert lines[1] == "search 20/100 20% 2/s ETA 40s best=3.25"
+    assert len(lines) == 2 + 4  # start, every 10 s of 50 s, end
+    assert lines[-1] == "search 100/100 100% 2/s in 50s best=3.25"
+    assert p.timings == {"search": 50.0}
+
+
+def test_progress_tty_redraws_one_line():
+    clock, out = FakeClock(), io.StringIO()
+    p = Progress(stream=out, tty=True, clock=clock)
+    t = p.task("eval", total=4)
+    clock.t += 1
+    t.advance(2)
+    p.log("note")
+    clock.t += 1
+    t.advance(2)
+    t.close()
+    text = out.getvalue()
+    assert text.count("\n") == 2 and text.endswith("\r\x1b[Keval 4/4 100% 2/s in 2.0s\n")
+    assert "\r\x1b[Keval 2/4 50% 2/s ETA 1.0s" in text and "\r\x1b[Knote\n" in text
+
+
+def test_progress_quiet_shows_only_errors():
+    out, err = io.StringIO(), io.StringIO()
+    p = Progress(stream=out, quiet=True, err_stream=err)
+    with p.phase("figures"):
+        p.log("hidden")
+    p.error("shown")
+    assert (out.getvalue(), err.getvalue()) == ("", "shown\n")
+    assert set(p.timings) == {"figures"}
+
+
+def test_format_duration():
+    assert [format_duration(s) for s in (0.42, 12.4, 185, 7300)] == [
+        "0.4s",
+        "12s",
+        "3m05s",
+        "2h01m",
+    ]
