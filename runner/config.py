@@ -362,6 +362,15 @@ class _Walker:
         candidates = tables if is_table and tables else names
         what = "unknown table" if is_table and tables else "unknown key"
         close = difflib.get_close_matches(key, candidates, n=1, cutoff=0.6)
+        if not close:  # a key one table too high (`seed` for `experiment.seed`)?
+            prefix = path[: -len(key)]
+            hints = typing.get_type_hints(cls)
+            close = [
+                f"{prefix}{table}.{key}"
+                for table in tables
+                if dataclasses.is_dataclass(hints[table])
+                and key in (f.name for f in dataclasses.fields(hints[table]))
+            ][:1]
         if close:
             self.error(path, f"{what} (did you mean {close[0]!r}?)")
         else:
