@@ -11,7 +11,10 @@ replay, view, figures, report, bench) the same way.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -171,10 +174,11 @@ def execute(
         rundir.update_manifest(status=status, finished=now_iso(), timings=timings, **fields)
 
     try:
-        t0 = time.monotonic()
-        init_taichi(e.threads, quiet=quiet)
-        timings["taichi_init_s"] = time.monotonic() - t0
-        results = experiment(cfg, rundir, progress)
+        with _sigterm_as_interrupt():
+            t0 = time.monotonic()
+            init_taichi(e.threads, quiet=quiet)
+            timings["taichi_init_s"] = time.monotonic() - t0
+            results = experiment(cfg, rundir, progress)
         if results is None:
             results = {}
         if not isinstance(results, Mapping):
@@ -195,6 +199,23 @@ def execute(
     return EXIT_OK
 
 
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """Treat SIGTERM (a scheduler's kill) like Ctrl-C, so the manifest says so."""
+
+    def raise_interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, raise_interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 # ---------------------------------------------------------------------------
 # The command table.
 
@@ -206,6 +227,7 @@ class Command:
     description: str
     add_arguments: Callable[[argparse.ArgumentParser], None]
     handler: Callable[[argparse.Namespace], int]
+    epilog: str = ""
 
 
 COMMANDS: tuple[Command, ...] = (
@@ -216,6 +238,9 @@ COMMANDS: tuple[Command, ...] = (
         "first), run the experiment and write results.json.",
         _args_run,
         cmd_run,
+        "Exit status: 0 done; 1 the experiment failed (manifest status 'failed', "
+        "traceback in error.log); 2 bad input, nothing written; 130 interrupted "
+        "(Ctrl-C or SIGTERM; manifest status 'interrupted').",
     ),
     Command(
         "validate",
@@ -247,7 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"cpg {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for c in COMMANDS:
-        p = sub.add_parser(c.name, help=c.help, description=c.description)
+        p = sub.add_parser(c.name, help=c.help, description=c.description, epilog=c.epilog)
         c.add_arguments(p)
         p.set_defaults(handler=c.handler)
     return parser

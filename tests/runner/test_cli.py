@@ -5,8 +5,10 @@ from __future__ import annotations
 import io
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +39,13 @@ def boom(config, rundir, progress):
 
 def interrupted(config, rundir, progress):
     raise KeyboardInterrupt
+
+
+def sleepy(config, rundir, progress):
+    """Signals that it started, then waits to be killed."""
+    rundir.write_text("started", "")
+    time.sleep(60)
+    return {}
 
 
 @pytest.fixture
@@ -184,21 +193,44 @@ def test_subprocess_python_m_runner(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
 
 
+def _run_code(experiment: str, *args: str) -> str:
+    """Python code running `cpg run t.toml --out o` with EXPERIMENTS['tiny'] = experiment."""
+    return (
+        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+        "from runner.experiments import EXPERIMENTS\n"
+        f"EXPERIMENTS['tiny'] = {experiment!r}\n"
+        "from runner.cli import main\n"
+        f"raise SystemExit(main(['run', 't.toml', '--out', 'o', *{list(args)!r}]))\n"
+    )
+
+
 def test_subprocess_run_end_to_end(tmp_path):
     # A real process (real ti.init) with the test experiment registered by path.
     (tmp_path / "t.toml").write_text(GOOD)
-    code = (
-        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
-        "from runner.experiments import EXPERIMENTS\n"
-        "EXPERIMENTS['tiny'] = 'test_cli:tiny'\n"
-        "from runner.cli import main\n"
-        "raise SystemExit(main(['run', 't.toml', '--out', 'o']))\n"
-    )
-    r = _python(["-c", code], tmp_path)
+    r = _python(["-c", _run_code("test_cli:tiny")], tmp_path)
     assert r.returncode == 0, r.stderr
     assert "run complete: o" in r.stdout
     assert "count: started (3 to do)" in r.stdout  # not a terminal: plain lines
     assert manifest(tmp_path / "o")["status"] == "complete"
+
+
+def test_sigterm_marks_the_run_interrupted(tmp_path):
+    (tmp_path / "t.toml").write_text(GOOD)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-c", _run_code("test_cli:sleepy", "--quiet")]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not (tmp_path / "o" / "started").exists():
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130 and err == "cpg: interrupted; partial run in o\n"
+    assert manifest(tmp_path / "o")["status"] == "interrupted"
 
 
 # ---------------------------------------------------------------------------
