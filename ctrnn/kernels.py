@@ -47,28 +47,46 @@ def func_mix32(h):
 
 
 @ti.func
-def func_hash_u32(seed, net_id, step, index):
-    """uint32 hash of (seed, net_id, step, index) (twin of ``ctrnn.noise.hash_u32``)."""
-    h = ti.cast(seed, ti.u32)
-    h = func_mix32((h ^ ti.cast(net_id, ti.u32)) + ti.u32(_GOLDEN))
-    h = func_mix32((h ^ ti.cast(step, ti.u32)) + ti.u32(_GOLDEN))
-    h = func_mix32((h ^ ti.cast(index, ti.u32)) + ti.u32(_GOLDEN))
-    return h
+def func_hash_fold(h, key):
+    """Fold one key into a running hash: mix32((h ^ key) + GOLDEN), uint32."""
+    return func_mix32((ti.cast(h, ti.u32) ^ ti.cast(key, ti.u32)) + ti.u32(_GOLDEN))
 
 
 @ti.func
-def func_standard_normal(seed, net_id, step, i_n):
-    """float32 standard normal of key (seed, net_id, step, i_n), Box-Muller.
+def func_hash_u32(seed, net_id, step, index):
+    """uint32 hash of (seed, net_id, step, index) (twin of ``ctrnn.noise.hash_u32``)."""
+    return func_hash_fold(func_noise_key(seed, net_id, step), index)
+
+
+@ti.func
+def func_noise_key(seed, net_id, step):
+    """The hash of (seed, net_id, step), shared by all neurons of one network and step.
+
+    The keys are folded in order, so a step computes this prefix once and folds in only the
+    per-neuron index (2 mixes per draw instead of 4); same bits as ``func_hash_u32``.
+    """
+    return func_hash_fold(func_hash_fold(seed, net_id), step)
+
+
+@ti.func
+def func_standard_normal_keyed(key, i_n):
+    """float32 standard normal of neuron ``i_n`` given ``key = func_noise_key(...)``.
 
     Twin of ``ctrnn.noise.standard_normal``: the uniforms are bit-identical (a 2**-24 grid is
     exact in float32); log, sqrt and cos are float32.
     """
     index = ti.cast(i_n, ti.u32) * ti.u32(2)
-    h1 = func_hash_u32(seed, net_id, step, index)
-    h2 = func_hash_u32(seed, net_id, step, index + ti.u32(1))
+    h1 = func_hash_fold(key, index)
+    h2 = func_hash_fold(key, index + ti.u32(1))
     u1 = 1.0 - ti.cast(h1 >> ti.u32(8), ti.f32) * _U24
     u2 = ti.cast(h2 >> ti.u32(8), ti.f32) * _U24
     return ti.sqrt(-2.0 * ti.log(u1)) * ti.cos(2.0 * ti.math.pi * u2)
+
+
+@ti.func
+def func_standard_normal(seed, net_id, step, i_n):
+    """float32 standard normal of key (seed, net_id, step, i_n), Box-Muller."""
+    return func_standard_normal_keyed(func_noise_key(seed, net_id, step), i_n)
 
 
 @ti.func
@@ -119,8 +137,9 @@ def func_step(
     synaptic = weight @ func_sigmoid(y + bias)
     y_new = y + rate * (-y + synaptic + external_input)
     if noise_std > 0.0:
+        key = func_noise_key(seed, net_id, step)
         for i_n in ti.static(range(y.n)):
-            y_new[i_n] += noise_std * func_standard_normal(seed, net_id, step, i_n)
+            y_new[i_n] += noise_std * func_standard_normal_keyed(key, i_n)
     bias_new = bias
     if adapt != 0:
         if rule == RULE_LITERAL:
