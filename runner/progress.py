@@ -16,6 +16,7 @@ plain lines at the start, at most every ``interval`` seconds, and at the end.
 
 from __future__ import annotations
 
+import shutil
 import sys
 import time
 from collections.abc import Callable
@@ -197,7 +198,9 @@ class Task:
         if not force and now - self._last_draw < _REDRAW_S:
             return
         self._last_draw = now
-        p._write("\r\x1b[K" + self.line())
+        # A wrapped line could not be redrawn in place: cut it to the width.
+        width = shutil.get_terminal_size((100, 24)).columns - 1
+        p._write("\r\x1b[K" + self.line()[:width])
         self._drawn = True
 
     def close(self, failed: bool = False) -> None:
