@@ -292,3 +292,10 @@ def test_format_duration():
         "3m05s",
         "2h01m",
     ]
+
+
+def test_init_taichi_is_idempotent():
+    from runner.taichi_env import init_taichi
+
+    # The session fixture already initialised Taichi: nothing is reset.
+    assert init_taichi(1) is False and init_taichi() is False
