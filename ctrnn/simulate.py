@@ -47,6 +47,13 @@ def simulate(
     times = record.times(n_steps)
     sum_start = record.summary_start(n_steps)
     n_rec = len(times)
+    if n_nets == 0:  # Taichi ndarrays cannot be empty: answer without a launch
+        empty = np.zeros((0, n_rec, n), np.float32)
+        final = np.zeros((0, n), np.float32)
+        summary = None
+        if record.summary_window:
+            summary = Summary(record.summary_window, *(np.zeros((0, n)) for _ in range(3)))
+        return Result(times, empty, empty.copy(), final, final.copy(), summary)
     # Taichi ndarrays cannot be empty: unused outputs get a [1, ...] placeholder.
     rec_shape = (n_nets, n_rec, n) if n_rec else (1, 1, n)
     rec_y, rec_bias = np.zeros(rec_shape, np.float32), np.zeros(rec_shape, np.float32)

@@ -108,6 +108,22 @@ def test_batch_invariance_bit_for_bit():
         np.testing.assert_array_equal(alone.bias[0], batch.bias[k])
 
 
+@pytest.mark.parametrize("simulate", [ctrnn.simulate, ctrnn.simulate_reference])
+def test_added_noise_has_the_given_variance(simulate):
+    # W = 0, I = 0 and tau = dt make the Euler step y <- y + 1 * (-y) = 0, so every state
+    # after t = 0 is one noise draw: mean 0 and variance noise_variance, each within 5
+    # standard errors (SE 1/sqrt(N) and sqrt(2/N) in units of the variance).
+    n_nets, n, n_steps, variance = 500, 6, 100, 0.05
+    params = ctrnn.Params(
+        np.zeros((n_nets, n, n)), np.full((n_nets, n), 0.1), np.zeros((n_nets, n))
+    )
+    settings = ctrnn.Settings(variant="plain", noise_variance=variance, noise_seed=9)
+    draws = simulate(params, np.zeros((n_nets, n)), n_steps, settings).y[:, 1:].astype(float)
+    size = draws.size
+    assert abs(draws.mean()) < 5.0 * np.sqrt(variance / size)
+    assert abs(draws.var() / variance - 1.0) < 5.0 * np.sqrt(2.0 / size)
+
+
 def test_net_id_keys_the_noise():
     params, y0 = _paper_params(n_nets=2)
     settings = ctrnn.Settings(variant="plain", noise_variance=0.1)
@@ -163,11 +179,16 @@ def _kernel_episode(
         kernels.func_store_network(fields, i_e, y, bias)
 
 
+@pytest.fixture(scope="module")
+def fields():
+    # One container for all cases: template kernels compile once per container instance.
+    return ctrnn.CTRNNFields(32, 6)
+
+
 @pytest.mark.parametrize("name", sorted(ctrnn.VARIANTS))
-def test_func_step_from_a_foreign_kernel(name):
+def test_func_step_from_a_foreign_kernel(name, fields):
     params, y0 = _paper_params(n_nets=32)
     settings = ctrnn.Settings(variant=name, noise_variance=0.05, adaptation_rule="relax")
-    fields = ctrnn.CTRNNFields(32, 6)
     fields.load(params, y0, settings)
     _kernel_episode(fields, 100, *settings.kernel_args())
     want = ctrnn.simulate(params, y0, 100, settings, ctrnn.NO_TRAJECTORY)
@@ -204,3 +225,9 @@ def test_func_step_on_local_values_by_hand():
     out = np.zeros(6, np.float32)
     _kernel_hand_step(out)
     np.testing.assert_allclose(out, [0.0, 1.0375, 0.0, -1.10375, 0.5, -1.75], atol=1e-6)
+
+
+def test_empty_batch():
+    params = ctrnn.Params(np.zeros((0, 3, 3)), np.ones((0, 3)), np.zeros((0, 3)))
+    result = ctrnn.simulate(params, np.zeros((0, 3)), 5, ctrnn.Settings(), ctrnn.Record(every=2))
+    assert result.y.shape == (0, 3, 3) and result.final_y.shape == (0, 3)
