@@ -29,9 +29,10 @@ move one network between a ``ctrnn.fields.CTRNNFields`` container and registers.
 
 import taichi as ti
 
+from ctrnn.noise import GOLDEN
 from ctrnn.settings import RULE_LITERAL, RULE_RELAX  # noqa: F401 (documented kernel codes)
 
-_GOLDEN = 0x9E3779B9  # keep equal to ctrnn.noise.GOLDEN
+_GOLDEN = GOLDEN  # the same constant as the NumPy twin
 _U24 = 2.0**-24
 
 
