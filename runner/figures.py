@@ -1,8 +1,10 @@
 """Static figures from saved data only (headless matplotlib, Agg).
 
 Each function reads arrays an experiment already wrote (or is writing) and
-saves ``figures/<name>.png``; nothing here simulates. PNG metadata is pinned so
-the same data gives the same bytes.
+saves ``figures/<name>.png`` and ``figures/<name>.svg``; nothing here
+simulates. Metadata is pinned (no software version or date in the PNG, no
+date and a fixed hash salt in the SVG), so the same data gives the same bytes.
+``regenerate`` redraws a run directory's figures (``cpg figures``).
 """
 
 from __future__ import annotations
@@ -14,16 +16,21 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 _PNG_META = {"Software": None}
+_SVG_META = {"Date": None, "Creator": None}
 _DPI = 110
+FORMATS = ("png", "svg")
 
 
 def _save(rundir, fig, name: str) -> None:
-    with rundir.atomic_path(f"figures/{name}.png") as tmp:
-        fig.savefig(tmp, format="png", dpi=_DPI, metadata=_PNG_META)
+    with plt.rc_context({"svg.hashsalt": "cpg-biped", "svg.fonttype": "path"}):
+        for fmt in FORMATS:
+            meta = _PNG_META if fmt == "png" else _SVG_META
+            with rundir.atomic_path(f"figures/{name}.{fmt}") as tmp:
+                fig.savefig(tmp, format=fmt, dpi=_DPI, metadata=meta)
     plt.close(fig)
 
 
-def _examples(rows: list[dict], variant: str, n: int = 3) -> list[int]:
+def example_starts(rows: list[dict], variant: str, n: int = 3) -> list[int]:
     """Up to ``n`` starts of ``variant`` showing different attractors (first of each)."""
     seen, picks = set(), []
     for r in rows:
@@ -47,7 +54,7 @@ def fig1(rundir, data: dict, rows: list[dict]) -> None:
         [("center_crossing", "center-crossing"), ("adaptive", "adaptive")]
     ):
         phase = data[f"{variant}_phase"]
-        for col, start in enumerate(_examples(rows, variant)):
+        for col, start in enumerate(example_starts(rows, variant)):
             ax = axes[row, col]
             ax.plot(phase[start, :, 0], phase[start, :, 1], lw=0.6, color="C0")
             ax.plot(phase[start, 0, 0], phase[start, 0, 1], "o", color="C3", ms=3)
