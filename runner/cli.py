@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
+from runner import commands_see as see
 from runner.config import ConfigError
 from runner.experiments import EXPERIMENTS, resolve
 from runner.progress import Progress
@@ -184,6 +185,9 @@ def execute(
         if not isinstance(results, Mapping):
             raise TypeError(f"experiment returned {type(results).__name__}, expected a dict")
         rundir.write_json(RESULTS, results)
+        from runner.recorders import record_after_run  # rerun loads only when needed
+
+        record_after_run(rundir, progress)
     except KeyboardInterrupt:
         finish("interrupted", error="KeyboardInterrupt")
         progress.error(f"cpg: interrupted; partial run in {rundir.path}")
@@ -256,6 +260,23 @@ COMMANDS: tuple[Command, ...] = (
         "Print FILE as the fully resolved TOML that `cpg run` would write as config.toml.",
         _args_show,
         cmd_show,
+    ),
+    Command(
+        "figures",
+        "redraw a run directory's figures from its saved data",
+        "Write DIR/figures/*.png and *.svg from the data DIR holds (never re-runs "
+        "anything); a figure whose data is missing is skipped with the reason.",
+        see._args_figures,
+        see.cmd_figures,
+    ),
+    Command(
+        "view",
+        "open the rerun viewer on a run directory or .rrd file",
+        "Open DIR's recording.rrd (written from saved data when absent) and "
+        "replays/*.rrd, or FILE.rrd, in the rerun viewer, served on 127.0.0.1. "
+        "With no display, serve the web viewer and print how to connect.",
+        see._args_view,
+        see.cmd_view,
     ),
 )
 

@@ -9,11 +9,15 @@ date and a fixed hash salt in the SVG), so the same data gives the same bytes.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from runner import saved  # noqa: E402
 
 _PNG_META = {"Software": None}
 _SVG_META = {"Date": None, "Creator": None}
@@ -95,9 +99,19 @@ def fig2(rundir, data: dict, variances: list[float]) -> None:
     _save(rundir, fig, "fig2")
 
 
+_CENSUS_ORDER = ("random", "center_crossing", "adaptive_literal", "adaptive_relax", "adaptive")
+
+
+def census_variants(settings: list[dict]) -> list[str]:
+    """The census variants in a fixed order (results.json sorts its keys, the
+    experiment does not: the figure must not depend on which one it read)."""
+    names = set(settings[0]["fraction_oscillating"])
+    return [n for n in _CENSUS_ORDER if n in names] + sorted(names - set(_CENSUS_ORDER))
+
+
 def census(rundir, settings: list[dict]) -> None:
     """Bar chart of the fraction of oscillating networks per variant and setting."""
-    names = list(settings[0]["fraction_oscillating"])
+    names = census_variants(settings)
     fig, ax = plt.subplots(figsize=(7, 3.6))
     width = 0.8 / len(settings)
     x = np.arange(len(names))
@@ -113,3 +127,49 @@ def census(rundir, settings: list[dict]) -> None:
     ax.set_title("Oscillation census (Mathayomchan & Beer 2002 protocol)")
     fig.tight_layout()
     _save(rundir, fig, "census")
+
+
+# ---------------------------------------------------------------------------
+# cpg figures: every figure of a run directory, from its saved data.
+
+
+def _fig1_from(rundir) -> None:
+    data, rows = saved.fig1(rundir.path)
+    fig1(rundir, data, rows)
+
+
+def _fig2_from(rundir) -> None:
+    data, variances = saved.fig2(rundir.path)
+    fig2(rundir, data, variances)
+
+
+def _census_from(rundir) -> None:
+    census(rundir, saved.census(rundir.path))
+
+
+# kind -> [(figure name, function drawing it from the run directory)]
+FIGURES: dict[str, list[tuple[str, object]]] = {
+    "fig1_initial_conditions": [("fig1", _fig1_from)],
+    "fig2_noise": [("fig2", _fig2_from)],
+    "oscillation_census": [("census", _census_from)],
+}
+
+
+def regenerate(path) -> tuple[list[Path], list[tuple[str, str]]]:
+    """Redraw every figure of the run directory ``path`` from its saved data.
+
+    Returns (files written, [(figure, reason skipped)]). Raises
+    ``saved.MissingData`` when ``path`` names no experiment kind.
+    """
+    from runner.rundir import RunDir
+
+    rundir = RunDir(path)
+    written, skipped = [], []
+    for name, draw in FIGURES.get(saved.kind(path), []):
+        try:
+            draw(rundir)
+        except saved.MissingData as e:
+            skipped.append((name, str(e)))
+            continue
+        written += [rundir.path / "figures" / f"{name}.{fmt}" for fmt in FORMATS]
+    return written, skipped

@@ -170,7 +170,7 @@ def record_fig2(run_dir: str | Path) -> Path:
 
 
 def _census_table(settings: list[dict]) -> str:
-    names = list(settings[0]["fraction_oscillating"])
+    names = figures.census_variants(settings)
     head = "| setting | " + " | ".join(names) + " |\n|---|" + "---|" * len(names) + "\n"
     body = ""
     for s in settings:
@@ -185,7 +185,7 @@ def _census_table(settings: list[dict]) -> str:
 
 def record_census(run_dir: str | Path) -> Path:
     settings = saved.census(run_dir)
-    names = list(settings[0]["fraction_oscillating"])
+    names = figures.census_variants(settings)
     bars = [
         rrb.BarChartView(
             origin=f"census/setting{k}",
@@ -229,4 +229,26 @@ def record_run(run_dir: str | Path) -> Path | None:
     return None if recorder is None else recorder(run_dir)
 
 
-__all__ = ["RECORDERS", "RECORDING", "STEP", "record_run"]
+def record_after_run(rundir, progress) -> None:
+    """The ``cpg run`` hook: ``recording.rrd`` from what the run saved, timed as
+    the phase ``recording``. A failure is reported (traceback in
+    ``recording-error.log``) but does not fail the run: the data is saved and
+    ``cpg view DIR`` retries."""
+    import traceback
+
+    try:
+        kind = saved.kind(rundir.path)
+    except saved.MissingData:
+        return
+    if kind not in RECORDERS:
+        return
+    try:
+        with progress.phase("recording"):
+            RECORDERS[kind](rundir.path)
+    except Exception as exc:
+        rundir.write_text("recording-error.log", traceback.format_exc())
+        line = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        progress.error(f"cpg: warning: recording.rrd not written: {line}")
+
+
+__all__ = ["RECORDERS", "RECORDING", "STEP", "record_after_run", "record_run"]

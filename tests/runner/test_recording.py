@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
 from physics.model import build_model, quat_to_mat
-from runner import recording
+from runner import cli, recorders, recording
+from runner.experiments import EXPERIMENTS
 from runner.rundir import RunDir
 from tests.runner.biped_synth import synthetic_walk
+from tests.runner.saved_runs import census_run, fig1_run, fig2_run
 
 _TOL_F32 = 1e-6  # positions are logged as float32
 
@@ -185,3 +189,64 @@ def test_a_failed_recording_leaves_no_file(tmp_path):
     assert not (tmp_path / "x.rrd").exists()
     assert list(tmp_path.iterdir()) == []
     RunDir(tmp_path)  # the directory itself is still usable
+
+
+# ---------------------------------------------------------------------------
+# Recordings of the CTRNN studies, from their saved data.
+
+
+def test_fig1_recording_lays_out_six_phase_plots_and_the_series(tmp_path):
+    rd = fig1_run(tmp_path / "f")
+    path = recorders.record_run(rd.path)
+    assert path == rd.path / "recording.rrd"
+    ents = read_rrd(path)
+    for variant in ("center_crossing", "adaptive"):
+        for start in (0, 1, 2):
+            orbit = ents[f"/fig1/{variant}/start{start}/plot/orbit"][0]["LineStrips2D:strips"]
+            assert len(orbit[0]) == 300
+            state = ents[f"/fig1/{variant}/start{start}/plot/state"]
+            assert len([r for r in state if r.get("step") is not None]) == 300
+            series = column(ents[f"/fig1/{variant}/activation/start{start}"], "Scalars:scalars")
+            assert np.shape(series) == (300, 2)
+    assert RrdReader(path).blueprints()
+
+
+def test_fig2_and_census_recordings(tmp_path):
+    ents = read_rrd(recorders.record_run(fig2_run(tmp_path / "f2").path))
+    assert {"/fig2/var0/run0/plot/orbit", "/fig2/var1/run1/plot/orbit"} <= set(ents)
+    assert np.shape(column(ents["/fig2/var1/activation"], "Scalars:scalars")) == (200, 2)
+    ents = read_rrd(recorders.record_run(census_run(tmp_path / "c").path))
+    assert ents["/census/setting0"][0]["BarChart:values"] is not None
+    assert (
+        "| N = 5, tau in [0.5, 10.0] | 0.010 | 0.250 |"
+        in (ents["/census/table"][0]["TextDocument:text"][0])
+    )
+
+
+def test_cpg_run_writes_the_recording_after_the_data(tmp_path, monkeypatch):
+    """The CLI hook: a run of a kind with a recorder ends with recording.rrd,
+    timed as the phase 'recording'; a broken recorder only warns."""
+
+    fig1_run(tmp_path / "src")
+
+    def fake_fig1(config, rundir, progress):
+        for name in ("trajectories.npz", "starts.csv"):
+            rundir.write_bytes(name, (tmp_path / "src" / name).read_bytes())
+        return {}
+
+    monkeypatch.setitem(EXPERIMENTS, "fig1_initial_conditions", fake_fig1)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "f.toml").write_text('[experiment]\nkind = "fig1_initial_conditions"\n')
+    assert cli.main(["run", "f.toml", "--out", "out", "-q"]) == 0
+    assert (tmp_path / "out" / "recording.rrd").is_file()
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    assert "recording" in manifest["timings"]["phases_s"]
+
+    def broken(run_dir):
+        raise RuntimeError("no luck")
+
+    monkeypatch.setitem(recorders.RECORDERS, "fig1_initial_conditions", broken)
+    assert cli.main(["run", "f.toml", "--out", "out2", "-q"]) == 0
+    assert not (tmp_path / "out2" / "recording.rrd").exists()
+    assert "RuntimeError: no luck" in (tmp_path / "out2" / "recording-error.log").read_text()
+    assert json.loads((tmp_path / "out2" / "manifest.json").read_text())["status"] == "complete"

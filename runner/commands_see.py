@@ -1,0 +1,149 @@
+"""``cpg figures``, ``cpg view`` and ``cpg replay``: seeing a run from its saved data.
+
+- ``cpg figures DIR``: redraws ``DIR/figures/*.png|svg`` from the saved data
+  (never re-runs an experiment); a figure whose data is missing is skipped
+  with one line saying which file is missing.
+- ``cpg view DIR | FILE.rrd``: opens the rerun viewer, its server bound to
+  127.0.0.1. With no display it serves the web viewer instead and says how to
+  reach it (an SSH tunnel) or connect a native viewer. ``DIR`` without a
+  ``recording.rrd`` gets one from its saved data first.
+- ``cpg replay DIR``: re-simulates a saved champion (``runner.replay``).
+
+Each command is a pair ``_args_<name>(parser)`` / ``cmd_<name>(args) -> int``,
+rows of ``runner.cli.COMMANDS``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def _err(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+# ---------------------------------------------------------------------------
+# cpg figures
+
+
+def _args_figures(p: argparse.ArgumentParser) -> None:
+    p.add_argument("dir", metavar="DIR", help="a run directory")
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    from runner import figures, saved
+
+    try:
+        written, skipped = figures.regenerate(args.dir)
+    except saved.MissingData as e:
+        _err(f"cpg figures: {e}")
+        return EXIT_USAGE
+    for path in written:
+        print(path)
+    for name, reason in skipped:
+        _err(f"cpg figures: skipped {name}: {reason}")
+    if not written and not skipped:
+        _err(f"cpg figures: {args.dir}: its experiment kind has no figures")
+    return EXIT_OK if written or not skipped else EXIT_FAILED
+
+
+# ---------------------------------------------------------------------------
+# cpg view
+
+
+def _args_view(p: argparse.ArgumentParser) -> None:
+    p.add_argument("target", metavar="DIR|FILE.rrd", help="a run directory or a recording")
+    p.add_argument("--port", type=int, default=9876, help="viewer (gRPC) port (default 9876)")
+    p.add_argument(
+        "--web-port", type=int, default=9090, help="web viewer port when serving (default 9090)"
+    )
+    p.add_argument(
+        "--web", action="store_true", help="serve the web viewer even when a display is available"
+    )
+    p.add_argument(
+        "--dry-run", action="store_true", help="print the viewer command instead of running it"
+    )
+
+
+def rerun_command() -> list[str]:
+    """The rerun CLI next to this Python (the venv's), else on PATH, else ``python -m rerun``."""
+    here = Path(sys.executable).parent / "rerun"
+    if here.is_file():
+        return [str(here)]
+    found = shutil.which("rerun")
+    return [found] if found else [sys.executable, "-m", "rerun"]
+
+
+def recordings_of(target: str | Path) -> list[Path]:
+    """The ``.rrd`` files to open for a run directory or file. A run directory
+    gets its ``recording.rrd`` (written from saved data when absent) and its
+    ``replays/*.rrd``. Raises ``saved.MissingData`` when there is nothing to show."""
+    from runner import recorders, saved
+
+    target = Path(target)
+    if target.is_file():
+        return [target]
+    if not target.is_dir():
+        raise saved.MissingData(f"{target}: no such file or directory")
+    main = target / recorders.RECORDING
+    if not main.is_file():
+        recorders.record_run(target)
+    found = [main] if main.is_file() else []
+    found += sorted((target / "replays").glob("*.rrd"))
+    if not found:
+        raise saved.MissingData(f"{target}: no recording and no recorder for its kind")
+    return found
+
+
+def has_display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def view_command(files, port: int, web_port: int, web: bool) -> list[str]:
+    cmd = [*rerun_command(), "--bind", "127.0.0.1", "--port", str(port)]
+    if web:
+        cmd += ["--serve-web", "--web-viewer-port", str(web_port)]
+    return cmd + [str(f) for f in files]
+
+
+def how_to_connect(port: int, web_port: int) -> str:
+    host = os.uname().nodename
+    url = f"http://127.0.0.1:{web_port}?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{port}%2Fproxy"
+    return (
+        f"cpg view: no display here; serving the web viewer at {url}\n"
+        f"  from another machine: ssh -L {web_port}:127.0.0.1:{web_port} "
+        f"-L {port}:127.0.0.1:{port} {host}, then open that URL\n"
+        f"  or a native viewer there: rerun --connect rerun+http://127.0.0.1:{port}/proxy\n"
+        "  Ctrl-C stops the server"
+    )
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from runner import saved
+
+    try:
+        files = recordings_of(args.target)
+    except saved.MissingData as e:
+        _err(f"cpg view: {e}")
+        return EXIT_USAGE
+    web = args.web or not has_display()
+    cmd = view_command(files, args.port, args.web_port, web)
+    if web:
+        _err(how_to_connect(args.port, args.web_port))
+    if args.dry_run:
+        print(" ".join(cmd))
+        return EXIT_OK
+    try:
+        return subprocess.call(cmd)
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED
+    except OSError as e:
+        _err(f"cpg view: cannot start the viewer: {e}")
+        return EXIT_FAILED
