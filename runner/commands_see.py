@@ -70,10 +70,30 @@ def _args_view(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--dry-run", action="store_true", help="print the viewer command instead of running it"
     )
+    p.add_argument(
+        "--screenshot",
+        metavar="FILE.png",
+        help="instead of opening a window: render headless, save a PNG and quit",
+    )
+    p.add_argument("--step", type=int, help="with --screenshot: the time cursor (step timeline)")
+    p.add_argument("--view", metavar="NAME", help="with --screenshot: only the view titled NAME")
+    p.add_argument(
+        "--size", default="1280x800", metavar="WxH", help="with --screenshot: window size"
+    )
 
 
 def rerun_command() -> list[str]:
-    """The rerun CLI next to this Python (the venv's), else on PATH, else ``python -m rerun``."""
+    """The rerun executable: the ``rerun_cli`` package's binary itself (signals
+    reach it, not a Python wrapper), else the CLI next to this Python, else on
+    PATH, else ``python -m rerun``."""
+    try:
+        import rerun_cli
+
+        exe = Path(rerun_cli.__file__).parent / "rerun"
+        if exe.is_file():
+            return [str(exe)]
+    except ImportError:
+        pass
     here = Path(sys.executable).parent / "rerun"
     if here.is_file():
         return [str(here)]
@@ -133,6 +153,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     except saved.MissingData as e:
         _err(f"cpg view: {e}")
         return EXIT_USAGE
+    if args.screenshot:
+        return _screenshot(files, args)
     web = args.web or not has_display()
     cmd = view_command(files, args.port, args.web_port, web)
     if web:
@@ -147,3 +169,24 @@ def cmd_view(args: argparse.Namespace) -> int:
     except OSError as e:
         _err(f"cpg view: cannot start the viewer: {e}")
         return EXIT_FAILED
+
+
+def _screenshot(files, args: argparse.Namespace) -> int:
+    from runner.screenshot import HeadlessViewer, ViewerUnavailable
+
+    try:
+        w, h = (int(v) for v in args.size.lower().split("x"))
+    except ValueError:
+        _err(f"cpg view: --size: expected WxH, got {args.size!r}")
+        return EXIT_USAGE
+    try:
+        with HeadlessViewer(files, size=(w, h)) as viewer:
+            out = viewer.screenshot(args.screenshot, step=args.step, view=args.view)
+    except ViewerUnavailable as e:
+        _err(f"cpg view: the headless viewer cannot start here: {e}")
+        return EXIT_FAILED
+    except (KeyError, TimeoutError, RuntimeError) as e:
+        _err(f"cpg view: {type(e).__name__}: {e}")
+        return EXIT_FAILED
+    print(out)
+    return EXIT_OK
