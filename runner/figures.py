@@ -165,7 +165,12 @@ def regenerate(path) -> tuple[list[Path], list[tuple[str, str]]]:
 
     rundir = RunDir(path)
     written, skipped = [], []
-    for name, draw in FIGURES.get(saved.kind(path), []):
+    todo = list(FIGURES.get(saved.kind(path), []))
+    if saved.has_evolution(path):
+        from runner import figures_evolution
+
+        todo += figures_evolution.figures_of(path)
+    for name, draw in todo:
         try:
             draw(rundir)
         except saved.MissingData as e:

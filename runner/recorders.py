@@ -11,7 +11,10 @@ lays out its figure:
   the plotted node's activation per variance;
 - census: bar charts of the fraction of oscillating networks per variant and
   setting, with a table of the numbers next to the paper's;
-- evolution kinds: see ``runner.recorders_evolution``.
+- evolution studies (a ``generations.csv``): fitness curves per strategy (best
+  and average per generation, mean over runs with +- one standard deviation,
+  and every run's best), the champions' table, and each saved champion replay
+  (``replays/*.npz``) in its own tab.
 
 ``RECORDERS`` maps ``experiment.kind`` to a recorder ``(run_dir) -> Path``;
 ``record_run`` picks it from the run directory's manifest.
@@ -213,6 +216,102 @@ def record_census(run_dir: str | Path) -> Path:
 
 
 # ---------------------------------------------------------------------------
+# Evolution studies: fitness curves, champions, replays.
+
+_LIGHT_RED, _LIGHT_BLUE, _GREY = (240, 150, 150), (150, 190, 225), (110, 110, 110)
+
+
+def _champion_table(run_dir: Path) -> str:
+    try:
+        champs = saved.champions(run_dir)
+    except saved.MissingData:
+        return "# Champions\n\nNo champions.npz yet (the evolution has not finished).\n"
+    lines = [
+        "# Champions",
+        "",
+        "| run | seed | best fitness (m) | generation |",
+        "|---|---|---|---|",
+    ]
+    for key, c in champs.items():
+        f = np.asarray(c.get("generation_fitness", [np.nan]), dtype=float)
+        g = int(np.nanargmax(f)) if np.isfinite(f).any() else -1
+        seed = int(c["seed"]) if "seed" in c else ""
+        lines.append(f"| {key} | {seed} | {np.nanmax(f):.3f} | {g} |")
+    lines += ["", "Replay one: `cpg replay DIR --strategy S --run K`."]
+    return "\n".join(lines) + "\n"
+
+
+def _log_curves(rec, label: str, c: dict) -> None:
+    """Mean over runs of the best and the average fitness per generation, each
+    with mean +- one standard deviation (thin), and every run's best (grey)."""
+    best, avg = c["best"], c["mean"]
+    idx = [rr.TimeColumn("generation", sequence=np.arange(best.shape[1]))]
+    with np.errstate(all="ignore"):  # generations no run reached are all-NaN
+        bm, bs = np.nanmean(best, 0), np.nanstd(best, 0)
+        am, as_ = np.nanmean(avg, 0), np.nanstd(avg, 0)
+    n = len(best)
+    log_series(
+        rec,
+        f"fitness/{label}/summary",
+        np.stack([bm, bm - bs, bm + bs, am, am - as_, am + as_], -1),
+        idx,
+        names=["best (mean)", "best - sd", "best + sd", "average (mean)", "avg - sd", "avg + sd"],
+        colors=[_C3, _LIGHT_RED, _LIGHT_RED, _C0, _LIGHT_BLUE, _LIGHT_BLUE],
+        width=[2.5, 0.8, 0.8, 2.5, 0.8, 0.8],
+    )
+    log_series(
+        rec,
+        f"fitness/{label}/runs",
+        best.T if n else best,
+        idx,
+        names=[f"run {r}: best" for r in c.get("runs", range(n))],
+        colors=[_GREY] * n,
+        width=0.5,
+    )
+
+
+def record_evolution(run_dir: str | Path) -> Path:
+    """Fitness curves per strategy (``generations.csv``), the champions' table
+    and every saved replay (``replays/*.npz`` from ``cpg replay``) as its own tab."""
+    from runner import trajectory
+    from runner.recording import biped_views, ground_range, log_biped, log_ground
+
+    run_dir = Path(run_dir)
+    curves = saved.evolution_curves(run_dir)
+    replays = sorted((run_dir / "replays").glob("*.npz"))
+    loaded = [(p.stem, *trajectory.load(p)) for p in replays]
+    views = [
+        rrb.TimeSeriesView(
+            origin=f"fitness/{label}",
+            name=f"{label}: best (red) and average (blue), mean over {len(c['best'])} runs +- sd",
+        )
+        for label, c in curves.items()
+    ]
+    main = rrb.Vertical(rrb.Horizontal(*views), rrb.TextDocumentView(origin="champions"))
+    tabs = [main] + [
+        biped_views(name, model.body_name[0], traj.com[0], space=f"replay/{name}")
+        for name, model, traj, _ in loaded
+    ]
+    bp = rrb.Blueprint(rrb.Tabs(*tabs) if len(tabs) > 1 else main, collapse_panels=True)
+    out = run_dir / RECORDING
+    with open_rrd(out, bp) as rec:
+        for label, c in curves.items():
+            _log_curves(rec, str(label), c)
+        rec.log(
+            "champions",
+            rr.TextDocument(_champion_table(run_dir), media_type="text/markdown"),
+            static=True,
+        )
+        for name, model, traj, meta in loaded:
+            space = f"replay/{name}"
+            log_ground(
+                rec, meta.get("slope_deg", 0.0), ground_range(traj.com), path=f"{space}/ground"
+            )
+            log_biped(rec, model, traj, name, space=space)
+    return out
+
+
+# ---------------------------------------------------------------------------
 
 
 RECORDERS: dict[str, Callable[[str | Path], Path]] = {
@@ -225,8 +324,17 @@ RECORDERS: dict[str, Callable[[str | Path], Path]] = {
 def record_run(run_dir: str | Path) -> Path | None:
     """Write ``run_dir/recording.rrd`` from its saved data; None when the kind
     has no recorder. Raises ``saved.MissingData`` when data is missing."""
-    recorder = RECORDERS.get(saved.kind(run_dir))
+    recorder = recorder_for(run_dir)
     return None if recorder is None else recorder(run_dir)
+
+
+def recorder_for(run_dir: str | Path):
+    """The recorder of a run directory's kind; any evolution study (one with a
+    ``generations.csv``) gets ``record_evolution``."""
+    recorder = RECORDERS.get(saved.kind(run_dir))
+    if recorder is None and saved.has_evolution(run_dir):
+        recorder = record_evolution
+    return recorder
 
 
 def record_after_run(rundir, progress) -> None:
@@ -237,14 +345,14 @@ def record_after_run(rundir, progress) -> None:
     import traceback
 
     try:
-        kind = saved.kind(rundir.path)
+        recorder = recorder_for(rundir.path)
     except saved.MissingData:
         return
-    if kind not in RECORDERS:
+    if recorder is None:
         return
     try:
         with progress.phase("recording"):
-            RECORDERS[kind](rundir.path)
+            recorder(rundir.path)
     except Exception as exc:
         rundir.write_text("recording-error.log", traceback.format_exc())
         line = f"{type(exc).__name__}: {exc}".splitlines()[0]

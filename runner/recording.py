@@ -31,7 +31,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +38,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from runner.rundir import RunDir
+from runner.trajectory import BipedTrajectory, kinematic_trajectory, mat_to_quat
+
+__all__ = ["BipedTrajectory", "kinematic_trajectory", "mat_to_quat"]  # re-exported
 
 APPLICATION_ID = "cpg_biped"
 STEP = "step"
@@ -215,66 +217,6 @@ def log_ground(
 # A biped trajectory.
 
 
-@dataclass(frozen=True)
-class BipedTrajectory:
-    """One biped's episode as plain arrays (T steps of ``dt`` seconds).
-
-    Attributes:
-        body_pos: (T, n_bodies, 3) m, body frame origins in the world.
-        body_quat: (T, n_bodies, 4) body orientations (w, x, y, z), world from body.
-        com: (T, 3) m, whole-body centre of mass.
-        activation: (T, n_neurons) neuron outputs in (0, 1), neuron i drives joint i.
-        joint_q: (T, n_joints) rad.
-        contact_pos: (T, max_contacts, 3) m, or None; rows past ``contact_count``
-            (or NaN rows) are unused.
-        contact_count: (T,) int, or None (then every non-NaN row counts).
-        dt: s per step.
-        start_step: step index of the first row.
-    """
-
-    body_pos: np.ndarray
-    body_quat: np.ndarray
-    com: np.ndarray
-    activation: np.ndarray
-    joint_q: np.ndarray
-    contact_pos: np.ndarray | None = None
-    contact_count: np.ndarray | None = None
-    dt: float = 0.01
-    start_step: int = 0
-
-    @property
-    def n_steps(self) -> int:
-        return len(self.body_pos)
-
-    def check(self, model) -> None:
-        """Raise ValueError naming the first array whose shape does not fit ``model``."""
-        t, nb, nj = self.n_steps, model.n_bodies, model.n_joints
-        want = {
-            "body_pos": (t, nb, 3),
-            "body_quat": (t, nb, 4),
-            "com": (t, 3),
-            "joint_q": (t, nj),
-        }
-        for key, shape in want.items():
-            got = np.shape(getattr(self, key))
-            if got != shape:
-                raise ValueError(f"BipedTrajectory.{key}: shape {got}, expected {shape}")
-        if np.ndim(self.activation) != 2 or len(self.activation) != t:
-            raise ValueError(f"BipedTrajectory.activation: shape {np.shape(self.activation)}")
-        if self.contact_pos is not None and np.shape(self.contact_pos)[::2] != (t, 3):
-            raise ValueError(f"BipedTrajectory.contact_pos: shape {np.shape(self.contact_pos)}")
-
-    def contact_points(self) -> tuple[np.ndarray, np.ndarray]:
-        """(points (K, 3) float32, per-step counts (T,)): the used contact rows."""
-        if self.contact_pos is None:
-            return np.zeros((0, 3), np.float32), np.zeros(self.n_steps, np.int64)
-        pos = np.asarray(self.contact_pos, dtype=np.float32)
-        used = np.isfinite(pos).all(-1)
-        if self.contact_count is not None:
-            used &= np.arange(pos.shape[1])[None, :] < np.asarray(self.contact_count)[:, None]
-        return pos[used], used.sum(1)
-
-
 def node_groups(model) -> dict[str, list[int]]:
     """Neurons by the joint they drive: ``hip``, ``knee`` and ``other``."""
     groups: dict[str, list[int]] = {"hip": [], "knee": [], "other": []}
@@ -298,12 +240,14 @@ def log_biped(
     traj: BipedTrajectory,
     name: str = "champion",
     signals: bool = True,
+    space: str = "world",
 ) -> None:
     """Log one biped's episode: bodies in their real shapes, centre of mass and
-    its trail, contacts, and (``signals``) activations and joint angles."""
+    its trail, contacts (under ``space/name``), and (``signals``) activations
+    and joint angles (under ``signals/name``)."""
     traj.check(model)
     idx = time_columns(traj.n_steps, traj.dt, traj.start_step)
-    root = f"world/{name}"
+    root = f"{space}/{name}"
     pos = np.asarray(traj.body_pos, dtype=np.float32)
     quat = _xyzw(traj.body_quat)
     for i_b, body in enumerate(model.body_name):
@@ -371,17 +315,19 @@ def log_series(
     idx: Sequence[rr.TimeColumn],
     names: Sequence[str],
     colors: Sequence[tuple[int, int, int]] | None = None,
-    width: float = 1.5,
+    width: float | Sequence[float] = 1.5,
     points: bool = False,
 ) -> None:
-    """``values`` (T, k) as k time series on one entity, styled once (static)."""
+    """``values`` (T, k) as k time series on one entity, styled once (static);
+    ``width`` per series or for all."""
     values = np.asarray(values, dtype=np.float64).reshape(len(values), -1)
     k = values.shape[1]
     colors = list(colors) if colors is not None else None
+    widths = [float(width)] * k if np.ndim(width) == 0 else [float(w) for w in width]
     if points:
-        style = rr.SeriesPoints(colors=colors, names=list(names), marker_sizes=[width] * k)
+        style = rr.SeriesPoints(colors=colors, names=list(names), marker_sizes=widths)
     else:
-        style = rr.SeriesLines(colors=colors, names=list(names), widths=[width] * k)
+        style = rr.SeriesLines(colors=colors, names=list(names), widths=widths)
     rec.log(path, style, static=True)
     rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=values))
 
@@ -390,8 +336,10 @@ def log_series(
 # The replay layout.
 
 
-def biped_views(name: str, base_body: str, com0: np.ndarray, info: bool = False) -> rrb.Container:
-    """The 3D view of ``world`` (camera from the side, following the base) next to
+def biped_views(
+    name: str, base_body: str, com0: np.ndarray, info: bool = False, space: str = "world"
+) -> rrb.Container:
+    """The 3D view of ``space`` (camera from the side, following the base) next to
     the activation and joint-angle plots of biped ``name`` (and its ``info`` text)."""
     trail = rrb.VisibleTimeRanges(
         timeline=STEP,
@@ -400,14 +348,14 @@ def biped_views(name: str, base_body: str, com0: np.ndarray, info: bool = False)
     )
     c = np.asarray(com0, dtype=float)
     view3d = rrb.Spatial3DView(
-        origin="world",
-        name="biped",
-        overrides={f"world/{name}/com": trail},
+        origin=space,
+        name=name if space != "world" else "biped",
+        overrides={f"{space}/{name}/com": trail},
         eye_controls=rrb.EyeControls3D(
             position=c + np.array([0.6, -3.2, 0.4]),
             look_target=c - np.array([0.0, 0.0, 0.3]),
             eye_up=(0.0, 0.0, 1.0),
-            tracking_entity=f"world/{name}/{base_body}",
+            tracking_entity=f"{space}/{name}/{base_body}",
         ),
     )
     plots = rrb.Vertical(
@@ -455,58 +403,3 @@ def ground_range(com: np.ndarray, margin: float = 1.0) -> tuple[float, float]:
     """Extent along x of a ground plane under a centre-of-mass path."""
     x = np.asarray(com)[..., 0]
     return float(np.floor(x.min() - margin)), float(np.ceil(x.max() + margin))
-
-
-def mat_to_quat(rot: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotation matrices -> (..., 4) unit quaternions (w, x, y, z), w >= 0.
-
-    Shepperd's method: each matrix is read from its largest quaternion component,
-    so 180-degree turns come out right too.
-    """
-    r = np.asarray(rot, dtype=np.float64)
-    tr = r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2]
-    diag = np.stack([tr, r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]], axis=-1)
-    pick = np.argmax(diag, axis=-1)
-    s21, s02, s10 = (
-        r[..., 2, 1] - r[..., 1, 2],
-        r[..., 0, 2] - r[..., 2, 0],
-        r[..., 1, 0] - r[..., 0, 1],
-    )
-    a01, a02, a12 = (
-        r[..., 0, 1] + r[..., 1, 0],
-        r[..., 0, 2] + r[..., 2, 0],
-        r[..., 1, 2] + r[..., 2, 1],
-    )
-    cands = [
-        np.stack([1 + tr, s21, s02, s10], -1),
-        np.stack([s21, 1 + 2 * r[..., 0, 0] - tr, a01, a02], -1),
-        np.stack([s02, a01, 1 + 2 * r[..., 1, 1] - tr, a12], -1),
-        np.stack([s10, a02, a12, 1 + 2 * r[..., 2, 2] - tr], -1),
-    ]
-    q = np.choose(pick[..., None], cands)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(q[..., :1] < 0, -q, q)
-
-
-def kinematic_trajectory(
-    model, base_pos, base_quat, joint_q, activation, dt: float, contact_pos=None, contact_count=None
-) -> BipedTrajectory:
-    """A BipedTrajectory from base poses (T, 3), (T, 4) wxyz and joint angles
-    (T, n_joints), by the model's forward kinematics (float64)."""
-    t = len(joint_q)
-    pos = np.zeros((t, model.n_bodies, 3))
-    rot = np.zeros((t, model.n_bodies, 3, 3))
-    for k in range(t):
-        pos[k], rot[k] = model.body_world_poses(base_pos[k], base_quat[k], joint_q[k])
-    com_b = pos + np.einsum("tbij,bj->tbi", rot, model.body_com)
-    com = (com_b * model.body_mass[None, :, None]).sum(1) / model.body_mass.sum()
-    return BipedTrajectory(
-        body_pos=pos,
-        body_quat=mat_to_quat(rot),
-        com=com,
-        activation=np.asarray(activation),
-        joint_q=np.asarray(joint_q),
-        contact_pos=contact_pos,
-        contact_count=contact_count,
-        dt=dt,
-    )

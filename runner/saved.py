@@ -98,3 +98,53 @@ def census(path: str | Path) -> list[dict]:
     if "settings" not in res:
         raise MissingData(f"{Path(path) / RESULTS}: no 'settings'")
     return res["settings"]
+
+
+# ---------------------------------------------------------------------------
+# Evolution studies (runner.evolution: generations.csv, champions.npz).
+
+GENERATIONS_CSV = "generations.csv"
+CHAMPIONS = "champions.npz"
+
+
+def has_evolution(path: str | Path) -> bool:
+    return (Path(path) / GENERATIONS_CSV).is_file()
+
+
+def evolution_curves(path: str | Path, by: str = "strategy") -> dict:
+    """Per value of column ``by`` (``strategy``, or ``coef`` in a sweep), the
+    best and population-average fitness ``{"best": [runs, gens], "mean": [runs,
+    gens]}`` from ``generations.csv``; generations a run has not reached are NaN.
+    Groups keep their first-seen order."""
+    table = rows(Path(path) / GENERATIONS_CSV)
+    if table and by not in table[0]:
+        raise MissingData(f"{Path(path) / GENERATIONS_CSV}: no column {by!r}")
+    groups: dict = {}
+    for r in table:
+        groups.setdefault(r[by], {}).setdefault(r["run"], {})[int(r["generation"])] = r
+    out = {}
+    for key, runs in groups.items():
+        n_gen = 1 + max(g for per_run in runs.values() for g in per_run)
+        best = np.full((len(runs), n_gen), np.nan)
+        mean = np.full((len(runs), n_gen), np.nan)
+        for i, run in enumerate(sorted(runs)):
+            for g, r in runs[run].items():
+                best[i, g], mean[i, g] = float(r["best"]), float(r["mean"])
+        out[key] = {"best": best, "mean": mean, "runs": sorted(runs)}
+    return out
+
+
+def champions(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
+    """``champions.npz`` by run (``<strategy>_<replicate:03d>``): its arrays
+    without that prefix (``final_genome``, ``final_weight``, ``final_tau``,
+    ``final_bias0``, ``generation_*``, ``generation_fitness``, ``seed``)."""
+    arrays = npz(Path(path) / CHAMPIONS)
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for key, value in arrays.items():
+        parts = key.split("_")
+        # The run name ends at its 3-digit replicate number (strategy names have '_').
+        cut = next((i for i, p in enumerate(parts) if len(p) == 3 and p.isdigit()), None)
+        if cut is None:
+            continue
+        out.setdefault("_".join(parts[: cut + 1]), {})["_".join(parts[cut + 1 :])] = value
+    return out

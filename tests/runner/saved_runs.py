@@ -87,3 +87,42 @@ def census_run(path) -> RunDir:
         },
     )
     return rd
+
+
+def evolution_run(path, n_runs: int = 3, n_gen: int = 6, replay: bool = True) -> RunDir:
+    """An evolution study's files: generations.csv, champions.npz and (``replay``)
+    one saved champion replay (a synthetic gait) in replays/."""
+    from physics.model import build_model
+    from runner import trajectory
+    from tests.runner.biped_synth import synthetic_walk
+
+    rd = RunDir.create(path)
+    rd.write_json(MANIFEST, new_manifest(1, "table2_strategies", "evo", ["test"]))
+    rows, arrays = [], {}
+    for k, strategy in enumerate(("random", "center_crossing", "adaptive")):
+        for run in range(n_runs):
+            best = (k + 1) * np.linspace(0.1, 1.0, n_gen) + 0.01 * run
+            for g in range(n_gen):
+                rows.append(
+                    {
+                        "strategy": strategy,
+                        "run": run,
+                        "seed": 100 + run,
+                        "generation": g,
+                        "best": best[g],
+                        "mean": best[g] / 2,
+                        "std": 0.1,
+                        "failed": 0,
+                    }
+                )
+            key = f"{strategy}_{run:03d}"
+            arrays[f"{key}_final_genome"] = np.zeros((1, 42))
+            arrays[f"{key}_generation_fitness"] = best
+            arrays[f"{key}_seed"] = np.array(100 + run)
+    rd.write_csv("generations.csv", rows)
+    rd.write_npz("champions.npz", **arrays)
+    if replay:
+        model = build_model("simple")
+        traj = synthetic_walk(model, n_steps=120)
+        trajectory.save(rd, "replays/adaptive_000.npz", model, traj, fitness=1.5, slope_deg=0.0)
+    return rd

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from runner import cli, figures, saved
-from tests.runner.saved_runs import census_run, fig1_run, fig2_run
+from tests.runner.saved_runs import census_run, evolution_run, fig1_run, fig2_run
 
 
 def _bytes(rd, name):
@@ -62,3 +63,38 @@ def test_cli_figures(tmp_path, capsys):
     assert cli.main(["figures", str(tmp_path / "nowhere")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("cpg figures: ") and "names the experiment kind" in err
+
+
+def test_evolution_figures_from_generations_and_replays(tmp_path):
+    rd = evolution_run(tmp_path / "e")
+    written, skipped = figures.regenerate(rd.path)
+    assert skipped == []
+    names = sorted(p.name for p in written)
+    assert names == ["fig5.png", "fig5.svg", "gait_adaptive_000.png", "gait_adaptive_000.svg"]
+    first = _bytes(rd, "gait_adaptive_000")
+    figures.regenerate(rd.path)
+    assert _bytes(rd, "gait_adaptive_000") == first
+
+
+def test_evolution_curves_and_champions_read_back(tmp_path):
+    rd = evolution_run(tmp_path / "e", n_runs=2, n_gen=4, replay=False)
+    curves = saved.evolution_curves(rd.path)
+    assert list(curves) == ["random", "center_crossing", "adaptive"]
+    assert curves["adaptive"]["best"].shape == (2, 4)
+    assert curves["adaptive"]["best"][1, -1] == pytest.approx(3.01)
+    assert curves["random"]["mean"][0, 0] == pytest.approx(0.05)
+    champs = saved.champions(rd.path)
+    assert sorted(champs) == [
+        f"{s}_{r:03d}" for s in ("adaptive", "center_crossing", "random") for r in (0, 1)
+    ]
+    assert set(champs["center_crossing_001"]) == {"final_genome", "generation_fitness", "seed"}
+
+
+def test_unfinished_runs_leave_nan_generations(tmp_path):
+    rd = evolution_run(tmp_path / "e", n_runs=2, n_gen=4, replay=False)
+    rows = saved.rows(rd.path / "generations.csv")
+    rows = [r for r in rows if not (r["run"] == 1 and r["generation"] == 3)]
+    rd.write_csv("generations.csv", rows)
+    best = saved.evolution_curves(rd.path)["random"]["best"]
+    assert np.isnan(best[1, 3]) and np.isfinite(best[0, 3])
+    assert figures.regenerate(rd.path)[1] == []

@@ -13,7 +13,7 @@ from runner import cli, recorders, recording
 from runner.experiments import EXPERIMENTS
 from runner.rundir import RunDir
 from tests.runner.biped_synth import synthetic_walk
-from tests.runner.saved_runs import census_run, fig1_run, fig2_run
+from tests.runner.saved_runs import census_run, evolution_run, fig1_run, fig2_run
 
 _TOL_F32 = 1e-6  # positions are logged as float32
 
@@ -250,3 +250,33 @@ def test_cpg_run_writes_the_recording_after_the_data(tmp_path, monkeypatch):
     assert not (tmp_path / "out2" / "recording.rrd").exists()
     assert "RuntimeError: no luck" in (tmp_path / "out2" / "recording-error.log").read_text()
     assert json.loads((tmp_path / "out2" / "manifest.json").read_text())["status"] == "complete"
+
+
+def test_evolution_recording_curves_champions_and_replay_tab(tmp_path):
+    rd = evolution_run(tmp_path / "e", n_runs=3, n_gen=6)
+    path = recorders.record_run(rd.path)
+    ents = read_rrd(path)
+    summary = column(ents["/fitness/adaptive/summary"], "Scalars:scalars")
+    assert np.shape(summary) == (6, 6)
+    best = 3 * np.linspace(0.1, 1.0, 6)[:, None] + 0.01 * np.arange(3)[None]
+    np.testing.assert_allclose(np.array(summary)[:, 0], best.mean(1), atol=1e-12)
+    np.testing.assert_allclose(np.array(summary)[:, 2], best.mean(1) + best.std(1), atol=1e-12)
+    assert np.shape(column(ents["/fitness/random/runs"], "Scalars:scalars")) == (6, 3)
+    table = ents["/champions"][0]["TextDocument:text"][0]
+    assert "| adaptive_002 | 102 | 3.020 | 5 |" in table
+    assert "/replay/adaptive_000/adaptive_000/left_thigh" in ents
+    assert "/replay/adaptive_000/ground" in ents
+
+
+def test_trajectory_round_trips_with_its_model(simple, tmp_path):
+    from runner import trajectory
+
+    traj = synthetic_walk(simple, n_steps=30)
+    heavy = build_model("simple", mass_scale=5.0)
+    trajectory.save(RunDir(tmp_path), "t.npz", heavy, traj, fitness=2.5, slope_deg=8.6)
+    model, back, meta = trajectory.load(tmp_path / "t.npz")
+    assert meta == {"fitness": 2.5, "slope_deg": 8.6}
+    assert model.mass_scale == 5.0 and model.body_name == simple.body_name
+    for f in ("body_pos", "body_quat", "com", "activation", "joint_q", "contact_pos"):
+        np.testing.assert_array_equal(getattr(back, f), getattr(traj, f))
+    assert back.contact_count is None and back.dt == traj.dt
