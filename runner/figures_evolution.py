@@ -17,6 +17,8 @@ metadata).
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 from runner import figures
@@ -244,7 +246,8 @@ def _gait_title(model, meta: dict, name: str) -> str:
 
 def figures_of(path) -> list[tuple[str, object]]:
     """(name, draw(rundir)) of every figure the saved evolution data allows:
-    Fig. 5 (or Fig. 10 for a coef sweep) and a gait filmstrip per replay."""
+    Fig. 5 (or Fig. 10 for a coef sweep), a gait filmstrip per replay, and
+    Fig. 9 when replays of two or more ``coef`` values are saved."""
     from pathlib import Path
 
     from runner import saved, trajectory
@@ -261,7 +264,22 @@ def figures_of(path) -> list[tuple[str, object]]:
     with open(path / saved.GENERATIONS_CSV, encoding="utf-8") as f:
         header = f.readline().strip().split(",")
     out.append(("fig10", draw_fig10) if "coef" in header else ("fig5", draw_fig5))
-    for npz in sorted((path / "replays").glob("*.npz")):
+    replays = sorted((path / "replays").glob("*.npz"))
+    by_coef = {}
+    for npz in replays:
+        with np.load(npz, allow_pickle=False) as f:
+            coef = json.loads(str(f["meta"])).get("coef")
+        if isinstance(coef, (int, float)):
+            by_coef.setdefault(float(coef), npz)
+    if len(by_coef) >= 2:
+
+        def draw_fig9(rundir):
+            loaded = {c: trajectory.load(p) for c, p in by_coef.items()}
+            model = next(iter(loaded.values()))[0]
+            fig9(rundir, model, {c: t for c, (_, t, _) in loaded.items()})
+
+        out.append(("fig9", draw_fig9))
+    for npz in replays:
 
         def draw_gait(rundir, npz=npz):
             model, traj, meta = trajectory.load(npz)

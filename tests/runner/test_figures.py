@@ -98,3 +98,17 @@ def test_unfinished_runs_leave_nan_generations(tmp_path):
     best = saved.evolution_curves(rd.path)["random"]["best"]
     assert np.isnan(best[1, 3]) and np.isfinite(best[0, 3])
     assert figures.regenerate(rd.path)[1] == []
+
+
+def test_fig9_needs_replays_at_two_coefs(tmp_path):
+    from physics.model import build_model
+    from runner import trajectory
+    from tests.runner.biped_synth import synthetic_walk
+
+    rd = evolution_run(tmp_path / "e", n_runs=1, n_gen=2, replay=False)
+    model = build_model("simple")
+    for coef in (0.005, 0.1):
+        traj = synthetic_walk(model, n_steps=50)
+        trajectory.save(rd, f"replays/coef_{coef}.npz", model, traj, coef=coef)
+    names = {p.stem for p in figures.regenerate(rd.path)[0]}
+    assert names == {"fig5", "fig9", "gait_coef_0.005", "gait_coef_0.1"}
