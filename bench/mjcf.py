@@ -21,8 +21,9 @@ the ankle servos are nearly passive: a known limit of explicit servos, not of th
 
 Contacts: only geom-vs-ground, as in our solver (biped geoms have contype 2 and
 conaffinity 1, the plane contype 1 and conaffinity 2, so biped geoms never touch each
-other). condim 3 (normal + 2 friction directions, pyramidal cone), friction ``mu`` for
-sliding, MuJoCo's default solref/solimp unless given.
+other). condim 3 (normal + 2 friction directions), friction ``mu`` for
+sliding, elliptic friction cone (the pyramidal default fails at large mu; see
+``mjcf_string``), MuJoCo's default solref/solimp and impratio unless given.
 """
 
 from __future__ import annotations
@@ -38,8 +39,8 @@ DEFAULT_SOLIMP = (0.9, 0.95, 0.001)
 INTEGRATORS = ("Euler", "implicitfast")
 # Velocity error (rad/s) at which the stiff servo reaches its torque bound.
 V_SAT = 0.5
-# Euler cap: fraction of a lone joint's velocity error the servo removes per step.
-EULER_GAIN = 0.5
+# Fraction of a joint's velocity error the servo removes per step (stable below 2).
+SERVO_GAIN = 0.5
 
 
 def _f(values) -> str:
@@ -87,6 +88,7 @@ def mjcf_string(
     solref=DEFAULT_SOLREF,
     solimp=DEFAULT_SOLIMP,
     iterations: int = 100,
+    cone: str = "elliptic",
 ) -> str:
     """The MJCF text of ``model``.
 
@@ -98,6 +100,9 @@ def mjcf_string(
         integrator: "Euler" (MuJoCo's default, semi-implicit) or "implicitfast".
         solref, solimp: contact softness, MuJoCo's parameters.
         iterations: MuJoCo's maximum solver iterations (its default 100).
+        cone: "elliptic" (default here) or MuJoCo's default "pyramidal", whose normal
+            force collapses for mu >~ 10 (a box sinks through the plane at mu = 30), so
+            it cannot stand for the paper's "maximum friction" (ours: mu = 1e6).
     """
     if integrator not in INTEGRATORS:
         raise ValueError(f"unknown integrator {integrator!r}; valid: {', '.join(INTEGRATORS)}")
@@ -163,7 +168,7 @@ def mjcf_string(
         [
             f'<mujoco model="{model.kind}">',
             f'  <option timestep="{_f(dt)}" gravity="0 0 {_f(-gravity)}" '
-            f'integrator="{integrator}" iterations="{iterations}" cone="pyramidal"/>',
+            f'integrator="{integrator}" iterations="{iterations}" cone="{cone}"/>',
             '  <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>',
             "  <default>",
             f'    <geom condim="3" friction="{_f(friction)} 0.005 0.0001" '
@@ -183,24 +188,29 @@ def mjcf_string(
     )
 
 
-def servo_gains(model, *, integrator: str = "Euler", dt: float = 0.01) -> np.ndarray:
+def servo_gains(model, *, dt: float = 0.01) -> np.ndarray:
     """Velocity-servo gains kv (n_joints,) N m s/rad, the rule of the module docstring.
 
-    M_jj comes from MuJoCo's own mass matrix of the model's inertials, at the standing pose.
+    The inverse joint-space inertia comes from MuJoCo's mass matrix of the model's own
+    inertials at the standing pose.
     """
     import mujoco
 
-    kv = np.asarray(model.joint_max_torque, float) / V_SAT
-    if integrator == "implicitfast":
-        return kv
+    if model.n_joints == 0:
+        return np.zeros(0)
     m = mujoco.MjModel.from_xml_string(mjcf_string(model, dt=dt))
     d = mujoco.MjData(m)
     d.qpos[:] = standing_qpos(model)
     mujoco.mj_forward(m, d)
     full = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, full)
-    diag = np.diag(full)[model.n_base_dofs :]
-    return np.minimum(kv, EULER_GAIN * diag / dt)
+    minv = np.linalg.inv(full)[model.n_base_dofs :, model.n_base_dofs :]
+    kv = np.minimum(
+        np.asarray(model.joint_max_torque, float) / V_SAT, SERVO_GAIN / (dt * np.diag(minv))
+    )
+    # Joints couple: scale down until every mode of the explicit servo is stable too.
+    rho = np.max(np.abs(np.linalg.eigvals(dt * minv @ np.diag(kv))))
+    return kv * min(1.0, SERVO_GAIN / rho)
 
 
 def standing_qpos(model, slope_deg: float = 0.0) -> np.ndarray:
@@ -227,7 +237,7 @@ def build_mujoco(
     """
     import mujoco
 
-    kv = servo_gains(model, integrator=integrator, dt=dt)
+    kv = servo_gains(model, dt=dt)
     xml = mjcf_string(
         model,
         kv=kv,

@@ -1,0 +1,625 @@
+"""Physics benchmark: our batched Taichi solver against MuJoCo on the same biped workload.
+
+    python bench/physics.py            # N in {1, 100, 1000, 10000}, 1 and 2 threads
+    python bench/physics.py --quick    # N in {1, 100, 1000}, 200 steps, fewer repeats
+
+Workload: N simple bipeds (Table 1) start standing on flat ground and are driven for
+``--steps`` steps of dt = 0.01 s by sinusoidal target joint velocities, each biped and
+joint with its own frequency (0.5-2 Hz) and phase from a seeded PCG64 generator, and an
+amplitude pi f (hi - lo) whose integral sweeps the joint's whole range: they fall and
+kick on the ground. MuJoCo runs the MJCF of ``bench/mjcf.py`` through
+``mujoco.rollout`` (its C thread pool, controls given up front) with the same thread
+count; ours runs in a process whose Taichi pool has that many threads. Each
+measurement alternates the two engines and keeps the best of the repeats, since the
+machine is shared. Everything our side needs from ``physics`` is in ``Ours``.
+
+Also measured, each in a fresh subprocess: the cold compile time of our step kernel
+(empty offline cache in a temp dir), the warm start (same cache, process start to first
+step done), peak RSS at N = 10,000, and contact quality on both engines (penetration of
+a biped dropped from 0.5 m that falls over; resting penetration and creep of a box
+standing 5 s on the flat and on the 8.6 degree slope).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from bench.mjcf import build_mujoco, standing_qpos  # noqa: E402
+from physics.model import axis_angle_quat, build_model  # noqa: E402
+
+DT = 0.01
+SLOPE_DEG = 8.6  # the paper's slope (Fig. 7)
+SIZES = (1, 100, 1000, 10000)
+QUICK_SIZES = (1, 100, 1000)
+THREADS = (1, 2)
+FALLEN_Z = 0.6  # m: a base (hip) below this has fallen (it stands at 1.02 m)
+MIN_TIME_S = 0.5  # repeat a measurement until it lasts this long (small N)
+TARGETS = {"speedup": 2.0, "cold_compile_s": 30.0, "warm_start_s": 3.0, "rss_gib": 2.0}
+
+
+# ----------------------------------------------------------------------------- workload
+
+
+class Workload:
+    """Per-biped, per-joint sinusoidal target velocities u = amp sin(2 pi freq t + phase).
+
+    Attributes: freq Hz, phase rad, amp rad/s, each (n_envs, n_joints) float64.
+    """
+
+    def __init__(self, model, n_envs: int, seed: int = 0):
+        rng = np.random.Generator(np.random.PCG64(seed))
+        shape = (n_envs, model.n_joints)
+        self.freq = rng.uniform(0.5, 2.0, shape)
+        self.phase = rng.uniform(0.0, 2.0 * np.pi, shape)
+        self.amp = np.pi * self.freq * (model.joint_limit_hi - model.joint_limit_lo)[None, :]
+
+    def targets(self, n_steps: int, t0: int = 0) -> np.ndarray:
+        """(n_envs, n_steps, n_joints) rad/s, float64, C order (MuJoCo's controls)."""
+        t = ((t0 + np.arange(n_steps)) * DT)[None, :, None]
+        arg = 2.0 * np.pi * self.freq[:, None, :] * t + self.phase[:, None, :]
+        return np.ascontiguousarray(self.amp[:, None, :] * np.sin(arg))
+
+
+# ----------------------------------------------------------------------------- our solver
+
+
+def _episode_kernel():
+    """Our side of the workload as the runner will run it: one launch per episode, the
+    targets computed in the kernel before each physics.solver.func_step."""
+    import taichi as ti
+
+    from physics.solver import func_step
+
+    @ti.kernel
+    def kernel_episode_sine(
+        model: ti.template(),
+        state: ti.template(),
+        params: ti.template(),
+        freq: ti.types.ndarray(),
+        phase: ti.types.ndarray(),
+        amp: ti.types.ndarray(),
+        t0: ti.i32,
+        n_steps: ti.i32,
+    ):
+        for i_e in range(state.n_envs):
+            for t in range(n_steps):
+                time = (t0 + t) * params.dt[None]
+                for i_j in ti.static(range(model.n_joints)):
+                    arg = 2.0 * np.pi * freq[i_e, i_j] * time + phase[i_e, i_j]
+                    state.joint_target_vel[i_e, i_j] = amp[i_e, i_j] * ti.sin(arg)
+                func_step(model, state, params, i_e)
+
+    return kernel_episode_sine
+
+
+class Ours:
+    """The one adapter between this benchmark and ``physics``'s Python API
+    (``physics.api.BipedSim``); an API change is an edit here only."""
+
+    _kernel = None
+
+    def __init__(self, model, n_envs: int, *, slope_deg: float = 0.0, friction: float):
+        from physics.api import BipedSim
+
+        self.model = model
+        self.sim = BipedSim(model, n_envs, dt=DT, slope_deg=slope_deg, friction=friction)
+
+    def reset(self, base_pos, base_quat, joint_q, base_vel=None):
+        """Every biped to one pose: base_pos (3,) m, base_quat (4,) wxyz, joint_q rad;
+        base_vel (6,) = (linear m/s, angular rad/s), world frame."""
+        qvel = None
+        if base_vel is not None:
+            qvel = np.concatenate([base_vel, np.zeros(self.model.n_joints)])
+        self.sim.reset(base_pos, base_quat, joint_q, qvel)
+
+    def run_episode(self, work: Workload, n_steps: int, t0: int = 0):
+        """n_steps steps of the sinusoidal workload in one kernel launch."""
+        if Ours._kernel is None:
+            Ours._kernel = _episode_kernel()
+        s = self.sim
+        Ours._kernel(s.model, s.state, s.params, work.freq, work.phase, work.amp, t0, n_steps)
+
+    def run(self, targets: np.ndarray, *, probe=None):
+        """Step targets.shape[1] times from the host, with motor target velocities
+        targets[:, t, :]; probe(t) is called after each step when given."""
+        for t in range(targets.shape[1]):
+            self.sim.set_motors(np.ascontiguousarray(targets[:, t, :]))
+            self.sim.step(1)
+            if probe is not None:
+                probe(t)
+
+    def base_pos(self) -> np.ndarray:
+        """(n_envs, 3) m, the base body's position."""
+        return self.sim.base_pose()[0]
+
+    def penetration(self) -> float:
+        """Deepest penetration (m, >= 0) of any contact point of any biped now."""
+        return float(self.sim.penetration().max())
+
+    def errors(self) -> np.ndarray:
+        """(n_envs,) int, 0 where the biped is fine."""
+        return self.sim.errno()
+
+
+def init_taichi(threads: int, cache_dir: str | None = None) -> None:
+    import taichi as ti
+
+    kwargs = dict(arch=ti.cpu, cpu_max_num_threads=threads, offline_cache=True)
+    if cache_dir is not None:
+        kwargs["offline_cache_file_path"] = cache_dir
+    ti.init(log_level=ti.WARN, **kwargs)
+
+
+# ----------------------------------------------------------------------------- MuJoCo
+
+
+class MuJoCo:
+    """The same workload on MuJoCo via ``mujoco.rollout`` (batched, threaded in C)."""
+
+    def __init__(
+        self,
+        model,
+        *,
+        threads: int,
+        slope_deg: float = 0.0,
+        friction: float,
+        integrator: str = "Euler",
+    ):
+        import mujoco
+        from mujoco import rollout
+
+        self.mujoco = mujoco
+        self.model = model
+        self.mj, self.xml, self.kv = build_mujoco(
+            model, dt=DT, slope_deg=slope_deg, friction=friction, integrator=integrator
+        )
+        self.threads = threads
+        # nthread 0 runs on the calling thread: no pool hand-off for the 1-thread case.
+        self.pool = rollout.Rollout(nthread=threads if threads > 1 else 0)
+        self.datas = [mujoco.MjData(self.mj) for _ in range(max(1, threads))]
+        self.spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        self.nstate = mujoco.mj_stateSize(self.mj, self.spec)
+
+    def initial_state(self, n_envs: int, qpos=None, qvel=None) -> np.ndarray:
+        d = self.mujoco.MjData(self.mj)
+        d.qpos[:] = standing_qpos(self.model) if qpos is None else qpos
+        if qvel is not None:
+            d.qvel[:] = qvel
+        s = np.zeros(self.nstate)
+        self.mujoco.mj_getState(self.mj, d, s, self.spec)
+        return np.ascontiguousarray(np.tile(s, (n_envs, 1)))
+
+    def run(self, state0: np.ndarray, targets: np.ndarray, *, keep_state: bool = False):
+        """Roll out; returns the states (n_envs, n_steps, nstate) when keep_state, else
+        None (no per-step output written, as for our solver)."""
+        n_envs, n_steps = targets.shape[:2]
+        if keep_state:
+            state, _ = self.pool.rollout(self.mj, self.datas, state0, targets)
+            return state
+        self.pool.rollout(
+            [self.mj] * n_envs,
+            self.datas,
+            state0,
+            targets,
+            nstep=n_steps,
+            skip_checks=True,
+            state=None,
+            sensordata=None,
+        )
+        return None
+
+    def qpos_of(self, state: np.ndarray) -> np.ndarray:
+        return state[..., 1 : 1 + self.mj.nq]  # FULLPHYSICS: time, qpos, qvel, ...
+
+    def close(self):
+        self.pool.close()
+
+
+# ----------------------------------------------------------------------------- workers
+
+
+def _timed(fn, min_time: float) -> float:
+    """Seconds per call of fn(), repeating until min_time has passed."""
+    calls, t0 = 0, time.perf_counter()
+    while True:
+        fn()
+        calls += 1
+        elapsed = time.perf_counter() - t0
+        if elapsed >= min_time:
+            return elapsed / calls
+
+
+def worker_throughput(args) -> dict:
+    """Biped-steps/s of the engines for each N, with this process's thread count.
+
+    Engines: "ours" (the episode kernel: one launch, targets computed in the kernel),
+    "ours-host" (BipedSim.set_motors + step(1) from Python each step), "mujoco".
+    """
+    model = build_model("simple")
+    engines = args.engines.split(",")
+    if any(e.startswith("ours") for e in engines):
+        init_taichi(args.threads)
+    mj = None
+    if "mujoco" in engines:
+        mj = MuJoCo(model, threads=args.threads, friction=args.friction, integrator=args.integrator)
+    rows = []
+    for n_envs in args.sizes:
+        work = Workload(model, n_envs, seed=args.seed)
+        targets = (
+            work.targets(args.steps) if ("mujoco" in engines or "ours-host" in engines) else None
+        )
+        biped_steps = n_envs * args.steps
+        big = biped_steps >= 4_000_000
+        reps, min_time = (1, 0.0) if big else (args.reps, MIN_TIME_S)
+        runs = {}
+        if mj is not None:
+            state0 = mj.initial_state(n_envs)
+            mj.run(state0[:1], targets[:1, :2])  # first call outside the timing
+            runs["mujoco"] = lambda state0=state0, targets=targets: mj.run(state0, targets)
+        ours = None
+        if any(e.startswith("ours") for e in engines):
+            ours = Ours(model, n_envs, friction=args.friction)
+            pose = model.standing_pose()
+            ours.reset(*pose)
+            ours.run_episode(work, 2)  # compile outside the timing
+            if "ours-host" in engines:
+                ours.run(targets[:, :2])
+
+            def run_ours(ours=ours, pose=pose, work=work):
+                ours.reset(*pose)
+                ours.run_episode(work, args.steps)
+
+            def run_host(ours=ours, pose=pose, targets=targets):
+                ours.reset(*pose)
+                ours.run(targets)
+
+            runs["ours"], runs["ours-host"] = run_ours, run_host
+        best = {e: np.inf for e in engines}
+        for _ in range(reps):
+            for e in engines:  # alternate, so both see the same load
+                best[e] = min(best[e], _timed(runs[e], min_time))
+        row = dict(n_envs=n_envs, threads=args.threads, steps=args.steps, reps=reps)
+        for e in engines:
+            row[f"{e}_steps_per_s"] = biped_steps / best[e]
+        row["loadavg_1min"] = os.getloadavg()[0]
+        if ours is not None:
+            ours.reset(*model.standing_pose())
+            ours.run_episode(work, args.steps)
+            row["ours_errors"] = int((ours.errors() != 0).sum())
+            row["ours_fallen"] = float((ours.base_pos()[:, 2] < FALLEN_Z).mean())
+            del ours
+        rows.append(row)
+        print(json.dumps(row), file=sys.stderr, flush=True)
+    if mj is not None:
+        mj.close()
+    return {"rows": rows}
+
+
+def worker_workload_check(args) -> dict:
+    """How the workload plays out on MuJoCo (final base heights), for the report."""
+    model = build_model("simple")
+    mj = MuJoCo(model, threads=1, friction=args.friction, integrator=args.integrator)
+    targets = Workload(model, 100, seed=args.seed).targets(args.steps)
+    state = mj.run(mj.initial_state(100), targets, keep_state=True)
+    z = mj.qpos_of(state)[:, :, 2]
+    return {
+        "mujoco_fallen": float((z[:, -1] < FALLEN_Z).mean()),
+        "mujoco_min_base_z": float(z.min()),
+        "mujoco_nonfinite": int((~np.isfinite(state)).any(axis=(1, 2)).sum()),
+    }
+
+
+def worker_startup(args) -> dict:
+    """Timings from this process's start to the first step done (see main)."""
+    t0 = time.perf_counter()
+    init_taichi(args.threads, cache_dir=args.cache_dir)
+    t_init = time.perf_counter()
+    model = build_model("simple")
+    ours = Ours(model, 1, friction=args.friction)
+    ours.reset(*model.standing_pose())
+    t_built = time.perf_counter()
+    targets = Workload(model, 1).targets(2)
+    ours.run(targets[:, :1])  # the solver's own step kernel, BipedSim.step
+    t_first = time.perf_counter()
+    print("FIRST_STEP_DONE", flush=True)
+    ours.run(targets[:, 1:2])
+    t_second = time.perf_counter()
+    return {
+        "init_s": t_init - t0,
+        "build_s": t_built - t_init,
+        "first_step_s": t_first - t_built,
+        "second_step_s": t_second - t_first,
+    }
+
+
+def _vm_hwm_gib() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 2**20
+    raise RuntimeError("no VmHWM in /proc/self/status")
+
+
+def worker_rss(args) -> dict:
+    """Peak RSS of a process that runs the workload at N = args.sizes[0]."""
+    n_envs = args.sizes[0]
+    model = build_model("simple")
+    out = {"n_envs": n_envs, "steps": args.steps}
+    if args.engines == "ours":
+        init_taichi(args.threads)
+        out["after_init_gib"] = _vm_hwm_gib()
+        ours = Ours(model, n_envs, friction=args.friction)
+        ours.reset(*model.standing_pose())
+        ours.run_episode(Workload(model, n_envs, seed=args.seed), args.steps)
+    else:
+        mj = MuJoCo(model, threads=args.threads, friction=args.friction)
+        out["after_init_gib"] = _vm_hwm_gib()
+        targets = Workload(model, n_envs, seed=args.seed).targets(args.steps)
+        out["controls_gib"] = targets.nbytes / 2**30
+        mj.run(mj.initial_state(n_envs), targets)
+    out["peak_gib"] = _vm_hwm_gib()
+    return out
+
+
+# Contact quality: both engines on the same three scenes, N = 1, step by step.
+
+
+def _mj_penetration(mujoco, d) -> float:
+    depth = [-d.contact[i].dist for i in range(d.ncon)]
+    return max([0.0, *depth])
+
+
+def _mj_scene(model, slope_deg, friction, qpos, qvel, n_steps, integrator="Euler"):
+    import mujoco
+
+    mjm, _, _ = build_mujoco(
+        model, dt=DT, slope_deg=slope_deg, friction=friction, integrator=integrator
+    )
+    d = mujoco.MjData(mjm)
+    d.qpos[:] = qpos
+    d.qvel[:] = qvel
+    mujoco.mj_forward(mjm, d)
+    pen, base = [], []
+    for _ in range(n_steps):
+        d.ctrl[:] = 0.0
+        mujoco.mj_step(mjm, d)
+        pen.append(_mj_penetration(mujoco, d))
+        base.append(d.qpos[:3].copy())
+    return np.array(pen), np.array(base)
+
+
+def _ours_scene(model, slope_deg, friction, pose, base_vel, n_steps):
+    ours = Ours(model, 1, slope_deg=slope_deg, friction=friction)
+    ours.reset(*pose, base_vel=base_vel)
+    pen, base = [], []
+
+    def probe(_t):
+        pen.append(ours.penetration())
+        base.append(ours.base_pos()[0].copy())
+
+    ours.run(np.zeros((1, n_steps, model.n_joints)), probe=probe)
+    return np.array(pen), np.array(base), int(ours.errors()[0])
+
+
+def _scenes(friction: float):
+    """(name, model, slope_deg, pose, base_vel (world lin, world ang), n_steps)."""
+    biped = build_model("simple")
+    base_pos, base_quat, q = biped.standing_pose()
+    drop = (base_pos + np.array([0.0, 0.0, 0.5]), base_quat, q)
+    tip = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 0.0])  # 1 rad/s pitch: it falls over
+    box = build_model("box")
+    # The box starts flat on the plane (rotated by the slope), touching it.
+    s = np.deg2rad(SLOPE_DEG)
+    normal = np.array([-np.sin(s), 0.0, np.cos(s)])
+    half_h = box.geom_size[0][2]
+    on_slope = (normal * half_h, axis_angle_quat((0.0, 1.0, 0.0), -s), np.zeros(0))
+    return [
+        ("biped dropped 0.5 m, falls over", biped, 0.0, drop, tip, 500),
+        ("box resting 5 s, flat", box, 0.0, box.standing_pose(0.0), np.zeros(6), 500),
+        (
+            "box resting 5 s, 8.6 deg slope",
+            box,
+            SLOPE_DEG,
+            on_slope,
+            np.zeros(6),
+            500,
+        ),
+    ]
+
+
+def _summary(pen, base, slope_deg):
+    tangent = np.array([np.cos(np.deg2rad(slope_deg)), 0.0, np.sin(np.deg2rad(slope_deg))])
+    last = slice(len(pen) - 100, None)  # the last second
+    return {
+        "max_penetration_mm": 1e3 * float(pen.max()),
+        "resting_penetration_mm": 1e3 * float(pen[last].mean()),
+        # after the first second, so that settling is not counted as creep
+        "creep_mm": 1e3 * float(abs((base[-1] - base[99]) @ tangent)),
+        "drift_last_s_mm": 1e3 * float(np.linalg.norm(base[-1] - base[-101])),
+    }
+
+
+def worker_contact(args) -> dict:
+    engines = args.engines.split(",")
+    if "ours" in engines:
+        init_taichi(1)
+    out = []
+    for name, model, slope, pose, vel, n_steps in _scenes(args.friction):
+        row = {"scene": name}
+        if "mujoco" in engines:
+            qpos = np.concatenate([pose[0], pose[1], pose[2]])
+            # MuJoCo's free joint: linear velocity in world, angular in the body frame
+            # (the bodies start unrotated, so the two frames agree here).
+            qvel = np.concatenate([vel, np.zeros(model.n_joints)])
+            pen, base = _mj_scene(model, slope, args.friction, qpos, qvel, n_steps)
+            row["mujoco"] = _summary(pen, base, slope)
+        if "ours" in engines:
+            pen, base, err = _ours_scene(model, slope, args.friction, pose, vel, n_steps)
+            row["ours"] = dict(_summary(pen, base, slope), errno=err)
+        out.append(row)
+    return {"rows": out}
+
+
+WORKERS = {
+    "throughput": worker_throughput,
+    "check": worker_workload_check,
+    "startup": worker_startup,
+    "rss": worker_rss,
+    "contact": worker_contact,
+}
+
+
+# ----------------------------------------------------------------------------- driver
+
+
+def _worker_cmd(name: str, args, **over) -> list[str]:
+    opts = dict(
+        threads=args.threads_list[0],
+        sizes=",".join(map(str, args.sizes)),
+        steps=args.steps,
+        reps=args.reps,
+        seed=args.seed,
+        friction=args.friction,
+        engines=args.engines,
+        integrator=args.integrator,
+    )
+    opts.update(over)
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", name]
+    for k, v in opts.items():
+        if v is not None:
+            cmd += [f"--{k.replace('_', '-')}", str(v)]
+    return cmd
+
+
+def _run_worker(name: str, args, **over) -> dict:
+    cmd = _worker_cmd(name, args, **over)
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    if proc.returncode != 0:
+        sys.stderr.write(proc.stderr[-4000:])
+        return {"error": proc.stderr.strip().splitlines()[-1] if proc.stderr else "failed"}
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _startup(args, cache_dir: str) -> dict:
+    """Wall time from spawning the process to its first step done, plus its breakdown."""
+    cmd = _worker_cmd("startup", args, threads=2, cache_dir=cache_dir)
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT
+    )
+    first = None
+    lines = []
+    for line in proc.stdout:
+        if line.startswith("FIRST_STEP_DONE") and first is None:
+            first = time.perf_counter() - t0
+        lines.append(line)
+    err = proc.stderr.read()
+    if proc.wait() != 0:
+        return {"error": err.strip().splitlines()[-1] if err else "failed"}
+    out = json.loads(lines[-1])
+    out["to_first_step_s"] = first
+    out["compile_s"] = out["first_step_s"] - out["second_step_s"]
+    return out
+
+
+def _fmt(x, spec=".0f"):
+    return "n/a" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
+
+
+def report(results: dict) -> str:
+    lines = [
+        "| N | threads | ours (biped-steps/s) | MuJoCo (biped-steps/s) | ours / MuJoCo |",
+        "|---:|---:|---:|---:|---:|",
+    ]
+    for row in results["throughput"]:
+        o, m = row.get("ours_steps_per_s"), row.get("mujoco_steps_per_s")
+        ratio = o / m if o and m else None
+        lines.append(
+            f"| {row['n_envs']} | {row['threads']} | {_fmt(o)} | {_fmt(m)} | {_fmt(ratio, '.2f')} |"
+        )
+    lines.append("")
+    for k in ("check", "cold", "warm", "rss_ours", "rss_mujoco"):
+        if k in results:
+            lines.append(f"{k}: {json.dumps(results[k])}")
+    for row in results.get("contact", {}).get("rows", []):
+        lines.append(f"contact: {json.dumps(row)}")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="N up to 1000, 200 steps, 2 repeats")
+    p.add_argument("--steps", type=int, default=None, help="steps per episode (default 800)")
+    p.add_argument("--sizes", type=str, default=None, help="comma-separated N")
+    p.add_argument("--threads", type=str, default=None, help="comma-separated thread counts")
+    p.add_argument("--reps", type=int, default=None, help="repeats per measurement (best kept)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--friction", type=float, default=None, help="default: our solver's")
+    p.add_argument("--engines", type=str, default="ours,mujoco")
+    p.add_argument("--integrator", type=str, default="Euler", help="MuJoCo's: Euler|implicitfast")
+    p.add_argument("--only", type=str, default="throughput,check,startup,rss,contact")
+    p.add_argument("--json", type=str, default=None, help="also write the results here")
+    p.add_argument("--worker", type=str, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--cache-dir", type=str, default=None, help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    args.steps = args.steps or (200 if args.quick else 800)
+    args.reps = args.reps or (2 if args.quick else 3)
+    sizes = args.sizes or ",".join(map(str, QUICK_SIZES if args.quick else SIZES))
+    args.sizes = [int(s) for s in sizes.split(",")]
+    args.threads_list = [int(t) for t in (args.threads or "1,2").split(",")]
+    if args.friction is None:
+        args.friction = default_friction()
+    if args.worker:
+        args.threads = args.threads_list[0]
+        print(json.dumps(WORKERS[args.worker](args)))
+        return 0
+
+    only = args.only.split(",")
+    results: dict = {"argv": sys.argv, "throughput": []}
+    if "throughput" in only:
+        for threads in args.threads_list:
+            out = _run_worker("throughput", args, threads=threads)
+            results["throughput"] += out.get("rows", [])
+            if "error" in out:
+                print(f"throughput, {threads} threads: {out['error']}", file=sys.stderr)
+    if "check" in only and "mujoco" in args.engines:
+        results["check"] = _run_worker("check", args)
+    if "startup" in only and "ours" in args.engines:
+        with tempfile.TemporaryDirectory(prefix="bench-ti-cache-") as cache:
+            results["cold"] = _startup(args, cache)
+            results["warm"] = _startup(args, cache)
+    if "rss" in only:
+        n = max(args.sizes)
+        for e in args.engines.split(","):
+            results[f"rss_{e}"] = _run_worker("rss", args, threads=2, engines=e, sizes=str(n))
+    if "contact" in only:
+        results["contact"] = _run_worker("contact", args)
+    print(report(results))
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=1))
+    return 0
+
+
+def default_friction() -> float:
+    """Our solver's default friction coefficient (the paper's "maximum friction")."""
+    from physics.api import FRICTION_MAX
+
+    return FRICTION_MAX
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONWARNINGS", "ignore::DeprecationWarning")
+    sys.exit(main())
