@@ -183,6 +183,158 @@ class Census:
 
 
 @dataclass(frozen=True)
+class Physics:
+    """The body and the world (Sect. 5, Table 1); passed to ``physics.model.build_model``."""
+
+    biped: Literal["simple", "complete", "chain"] = field(
+        default="simple",
+        metadata=meta(
+            doc="body model: simple (6 joints), complete (9), chain (chain_links hinged "
+            "links on a welded anchor: a toy that compiles fast, for tests only)"
+        ),
+    )
+    slope_deg: float = field(
+        default=0.0, metadata=meta(doc="ground slope, rising along +x", unit="deg", ge=0, lt=45)
+    )
+    mass_scale: float = field(
+        default=1.0, metadata=meta(doc="factor on every mass and inertia (massX2, massX5)", gt=0)
+    )
+    density: float = field(
+        default=1000.0, metadata=meta(doc="body density (mass proportional to volume)", gt=0)
+    )
+    friction: float = field(
+        default=1e6, metadata=meta(doc="ground friction coefficient (paper: maximum)", ge=0)
+    )
+    motor_max_torque: float = field(
+        default=50.0, metadata=meta(doc="torque bound of every joint motor", unit="N m", gt=0)
+    )
+    foot_arc_deg: float = field(
+        default=6.0, metadata=meta(doc="angle between consecutive sole arcs", unit="deg", ge=0)
+    )
+    dt: float = field(default=0.01, metadata=meta(doc="physics time step", unit="s", gt=0))
+    iterations: int = field(
+        default=20, metadata=meta(doc="projected Gauss-Seidel sweeps per step", ge=1)
+    )
+    max_contacts: int = field(
+        default=64, metadata=meta(doc="contact points per biped before an overflow error", ge=1)
+    )
+    chain_links: int = field(
+        default=2, metadata=meta(doc="links of the test-only chain model", ge=1, le=12)
+    )
+
+    @property
+    def n_joints(self) -> int:
+        """Actuated joints of the biped: one CTRNN neuron each (Sect. 6, Fig. 4)."""
+        return {"simple": 6, "complete": 9, "chain": self.chain_links}[self.biped]
+
+
+@dataclass(frozen=True)
+class Evolution:
+    """The genetic algorithm (Sect. 6) and the runs of an experiment (Sect. 7.1)."""
+
+    strategies: tuple[str, ...] = field(
+        default=("random", "center_crossing", "adaptive"),
+        metadata=meta(
+            doc="genome strategies compared (Sect. 7.1)",
+            choices=("random", "center_crossing", "adaptive"),
+        ),
+    )
+    runs: int = field(default=50, metadata=meta(doc="independent GA runs per strategy", ge=1))
+    population: int = field(default=100, metadata=meta(doc="individuals per run", ge=2))
+    generations: int = field(default=120, metadata=meta(doc="generations per run", ge=1))
+    truncation: float = field(
+        default=0.25,
+        metadata=meta(doc="fraction of best individuals replicated into the next", gt=0, le=1),
+    )
+    elite: int = field(default=1, metadata=meta(doc="best individuals copied unchanged", ge=0))
+    mutation: Literal["gene", "vector"] = field(
+        default="gene",
+        metadata=meta(
+            doc="gene: each gene mutated with mutation_probability; vector: one Gaussian "
+            "displacement of the whole genome (Mathayomchan & Beer 2002)"
+        ),
+    )
+    mutation_variance: float = field(
+        default=0.05, metadata=meta(doc="variance of the Gaussian displacement (sigma^2)", gt=0)
+    )
+    mutation_probability: float = field(
+        default=0.1,
+        metadata=meta(doc="per-gene mutation probability (mutation = gene)", gt=0, le=1),
+    )
+    bounds: Literal["clip", "reflect"] = field(
+        default="reflect", metadata=meta(doc="how mutated genes are kept in [-1, 1]")
+    )
+    batch_runs: int = field(
+        default=0,
+        metadata=meta(doc="runs evaluated together in one kernel launch, 0 = all", ge=0),
+    )
+
+    def check(self) -> list[tuple[str, str]]:
+        errors = []
+        if not self.strategies:
+            errors.append(("strategies", "must not be empty"))
+        elif len(set(self.strategies)) != len(self.strategies):
+            errors.append(("strategies", f"must not repeat, got {list(self.strategies)}"))
+        if self.elite >= self.population:
+            errors.append(("elite", f"must be < population = {self.population}, got {self.elite}"))
+        return errors
+
+    @property
+    def n_parents(self) -> int:
+        """Individuals replicated into the next generation: round(truncation * population)."""
+        return max(1, int(round(self.truncation * self.population)))
+
+
+@dataclass(frozen=True)
+class Fitness:
+    """Fitness: distance walked forward in a given time (Sect. 6)."""
+
+    episode: float = field(default=8.0, metadata=meta(doc="evaluated time", unit="s", gt=0))
+    warmup_steps: int = field(
+        default=100,
+        metadata=meta(doc="network steps before it takes the joints (biped held)", ge=0),
+    )
+    height_lo: float = field(
+        default=0.9,
+        metadata=meta(doc="episode ends when the COM height falls below this fraction", ge=0),
+    )
+    height_hi: float = field(
+        default=1.1,
+        metadata=meta(doc="episode ends when the COM height rises above this fraction", gt=0),
+    )
+    on_termination: Literal["distance", "zero"] = field(
+        default="distance",
+        metadata=meta(
+            doc="score of an episode ended by the height bounds: the distance walked so far, or 0"
+        ),
+    )
+
+    def check(self) -> list[tuple[str, str]]:
+        if self.height_hi <= self.height_lo:
+            return [("height_hi", f"must be > height_lo = {self.height_lo}, got {self.height_hi}")]
+        return []
+
+
+@dataclass(frozen=True)
+class Coupling:
+    """Neuron outputs to joint motors, one neuron per joint (Sect. 5, Fig. 4)."""
+
+    mapping: Literal["velocity", "servo"] = field(
+        default="servo",
+        metadata=meta(
+            doc="velocity: target rate = max_velocity (2 o - 1); servo: target angle "
+            "lo + o (hi - lo), rate = gain (target - q) clamped to +-max_velocity"
+        ),
+    )
+    max_velocity: float = field(
+        default=6.0, metadata=meta(doc="largest commanded joint rate", unit="rad/s", gt=0)
+    )
+    gain: float = field(
+        default=10.0, metadata=meta(doc="servo gain (mapping = servo)", unit="1/s", gt=0)
+    )
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole resolved configuration of a run."""
 
@@ -191,6 +343,10 @@ class Config:
     fig1: Fig1 = field(default_factory=Fig1, metadata=meta(doc="Fig. 1 study"))
     fig2: Fig2 = field(default_factory=Fig2, metadata=meta(doc="Fig. 2 study"))
     census: Census = field(default_factory=Census, metadata=meta(doc="oscillation census"))
+    physics: Physics = field(default_factory=Physics, metadata=meta(doc="body and world"))
+    evolution: Evolution = field(default_factory=Evolution, metadata=meta(doc="the GA"))
+    fitness: Fitness = field(default_factory=Fitness, metadata=meta(doc="fitness"))
+    coupling: Coupling = field(default_factory=Coupling, metadata=meta(doc="neurons to joints"))
 
     def check(self) -> list[tuple[str, str]]:
         errors = []
@@ -200,6 +356,16 @@ class Config:
                 errors.append(
                     (f"{key}.window", f"must be at least ctrnn.dt = {self.ctrnn.dt}, got {window}")
                 )
+        if self.experiment.kind.startswith("table2") and self.ctrnn.n_neurons != (
+            self.physics.n_joints
+        ):
+            errors.append(
+                (
+                    "ctrnn.n_neurons",
+                    f"must equal the joints of physics.biped = {self.physics.biped!r} "
+                    f"({self.physics.n_joints}: one neuron per joint), got {self.ctrnn.n_neurons}",
+                )
+            )
         return errors
 
 
