@@ -23,6 +23,7 @@ from importlib import metadata
 from pathlib import Path
 
 from runner import commands_see as see
+from runner import resume
 from runner.config import ConfigError
 from runner.experiments import EXPERIMENTS, resolve
 from runner.progress import Progress
@@ -245,6 +246,14 @@ COMMANDS: tuple[Command, ...] = (
         "Exit status: 0 done; 1 the experiment failed (manifest status 'failed', "
         "traceback in error.log); 2 bad input, nothing written; 130 interrupted "
         "(Ctrl-C or SIGTERM; manifest status 'interrupted').",
+    ),
+    Command(
+        "resume",
+        "continue an interrupted run from its checkpoint",
+        "Load DIR/config.toml and continue the experiment from DIR/checkpoint.npz "
+        "(written after every generation); the results equal an uninterrupted run's.",
+        resume._args_resume,
+        resume.cmd_resume,
     ),
     Command(
         "validate",

@@ -31,6 +31,7 @@ EXPERIMENTS: dict[str, str | Experiment] = {
     "fig1_initial_conditions": "runner.experiments.fig1:run",
     "fig2_noise": "runner.experiments.fig2:run",
     "oscillation_census": "runner.experiments.census:run",
+    "table2_strategies": "runner.experiments.table2:run",
 }
 
 

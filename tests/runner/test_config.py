@@ -139,7 +139,8 @@ def test_cross_section_check_on_defaults(write):
         ("ctrnn = { dt = 0 }\n", "walk.toml:1: ctrnn.dt: must be > 0, got 0"),
         (
             "zzz = 3\n",
-            "walk.toml:1: zzz: unknown key (valid: experiment, ctrnn, fig1, fig2, census)",
+            "walk.toml:1: zzz: unknown key (valid: experiment, ctrnn, fig1, fig2, census, "
+            "physics, evolution, fitness, coupling)",
         ),
         ("seed = 1\n", "walk.toml:1: seed: unknown key (did you mean 'experiment.seed'?)"),
         ("dt = 1\n", "walk.toml:1: dt: unknown key (did you mean 'ctrnn.dt'?)"),
@@ -154,7 +155,8 @@ def test_experiment_section_errors(write):
     path = write('[experiment]\nkind = "fig9"\nname = "a b"\nseed = -1\n')
     assert errors(path) == [
         "walk.toml:2: experiment.kind: unknown kind 'fig9' "
-        "(valid: fig1_initial_conditions, fig2_noise, oscillation_census)",
+        "(valid: fig1_initial_conditions, fig2_noise, oscillation_census, "
+        "table2_strategies)",
         "walk.toml:4: experiment.seed: must be >= 0, got -1",
     ]
     assert errors(write("")) == ["walk.toml: experiment.kind: missing required key"]

@@ -1,0 +1,55 @@
+"""``cpg resume DIR``: continue an interrupted run from its checkpoint.
+
+The run directory holds the resolved ``config.toml`` and, for experiments that
+checkpoint (the evolution, ``runner.evolution``), ``checkpoint.npz`` written
+atomically after every generation. Resuming loads that config unchanged and runs the
+experiment again in the same directory; the experiment continues from the checkpoint,
+so the results are bit-identical to an uninterrupted run. The manifest of the
+interrupted attempt is kept under ``previous_manifests``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from runner.rundir import CONFIG, MANIFEST, RunDir
+
+CHECKPOINT = "checkpoint.npz"  # keep equal to runner.evolution.CHECKPOINT
+
+
+def _args_resume(p: argparse.ArgumentParser) -> None:
+    p.add_argument("dir", metavar="DIR", help="run directory of an interrupted run")
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+
+
+def cmd_resume(args: argparse.Namespace) -> int:
+    from runner import cli
+
+    path = Path(args.dir)
+    if not (path / CONFIG).is_file():
+        cli._err(f"cpg: {path}: no {CONFIG}; not a run directory")
+        return cli.EXIT_USAGE
+    if not (path / CHECKPOINT).is_file():
+        cli._err(f"cpg: {path}: no {CHECKPOINT}; nothing to resume (use cpg run)")
+        return cli.EXIT_USAGE
+    previous = []
+    if (path / MANIFEST).is_file():
+        old = json.loads((path / MANIFEST).read_text(encoding="utf-8"))
+        if old.get("status") == "complete":
+            cli._err(f"cpg: {path}: the run is already complete")
+            return cli.EXIT_USAGE
+        previous = old.pop("previous_manifests", []) + [old]
+    cfg = cli._load(str(path / CONFIG), [])
+    if cfg is None:
+        return cli.EXIT_USAGE
+    try:
+        experiment = cli.resolve(cfg.experiment.kind)
+    except (ImportError, AttributeError) as e:
+        cli._err(f"cpg: experiment {cfg.experiment.kind!r} is not available: {e}")
+        return cli.EXIT_FAILED
+    rundir = RunDir(path)
+    status = cli.execute(cfg, rundir, experiment, args.argv, quiet=args.quiet)
+    rundir.update_manifest(previous_manifests=previous)
+    return status
