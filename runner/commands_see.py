@@ -80,6 +80,13 @@ def _args_view(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--size", default="1280x800", metavar="WxH", help="with --screenshot: window size"
     )
+    p.add_argument(
+        "--settle",
+        type=float,
+        default=0.5,
+        metavar="S",
+        help="with --screenshot: seconds to wait before it (default 0.5)",
+    )
 
 
 def rerun_command() -> list[str]:
@@ -181,7 +188,9 @@ def _screenshot(files, args: argparse.Namespace) -> int:
         return EXIT_USAGE
     try:
         with HeadlessViewer(files, size=(w, h)) as viewer:
-            out = viewer.screenshot(args.screenshot, step=args.step, view=args.view)
+            out = viewer.screenshot(
+                args.screenshot, step=args.step, view=args.view, settle=args.settle
+            )
     except ViewerUnavailable as e:
         _err(f"cpg view: the headless viewer cannot start here: {e}")
         return EXIT_FAILED

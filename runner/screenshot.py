@@ -161,10 +161,15 @@ class HeadlessViewer:
         raise KeyError(f"no view {name!r}; views: {[v.name for v in state.views]}")
 
     def screenshot(
-        self, path: str | Path, step: int | None = None, view: str | None = None
+        self,
+        path: str | Path,
+        step: int | None = None,
+        view: str | None = None,
+        settle: float = 0.5,
     ) -> Path:
         """Save a PNG of the window (or of the view titled ``view``) with the
-        time cursor paused at ``step`` of the ``step`` timeline."""
+        time cursor paused at ``step`` of the ``step`` timeline, ``settle``
+        seconds after the seek (the start-up notice fades after about 5 s)."""
         self.wait_loaded()
         if step is not None:
             self.client.set_time("step", sequence=int(step), play_state="paused")
@@ -172,7 +177,7 @@ class HeadlessViewer:
         path = Path(path).resolve()
         path.parent.mkdir(parents=True, exist_ok=True)
         # The viewer repaints on its own clock; a frame after the seek is enough.
-        time.sleep(0.5)
+        time.sleep(settle)
         self.client.save_screenshot(str(path), view_id=view_id)
         return path
 
