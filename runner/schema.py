@@ -48,7 +48,14 @@ class Experiment:
 class CTRNN:
     """CTRNN parameters (Eq. 1) and bias variant (Eqs. 2-4)."""
 
-    n_neurons: int = field(default=6, metadata=meta(doc="neurons per network", ge=1, le=32))
+    n_neurons: int = field(
+        default=6,
+        metadata=meta(
+            doc="neurons per network (kernels unroll over neurons: compile time grows as N^2)",
+            ge=1,
+            le=16,
+        ),
+    )
     dt: float = field(default=0.1, metadata=meta(doc="Euler step", unit=_NTU, gt=0))
     weight_range: float = field(
         default=16.0, metadata=meta(doc="weights drawn/decoded in +-weight_range", gt=0)
@@ -69,7 +76,10 @@ class CTRNN:
         metadata=meta(doc="adaptive bias rule: literal (Eq. 4 as printed) or relax"),
     )
     coef: float = field(
-        default=0.01, metadata=meta(doc="bias adaptation rate (Eq. 4)", unit=f"1/{_NTU}", ge=0)
+        default=0.01,
+        metadata=meta(
+            doc="bias adaptation rate (Eq. 4), applied per Euler step", unit="1/step", ge=0
+        ),
     )
     clip_bias: bool = field(default=False, metadata=meta(doc="clip adapted biases to +-bias_range"))
     noise_variance: float = field(
@@ -143,7 +153,13 @@ class Fig2:
 class CensusSetting:
     """One network size / time-constant range of the census."""
 
-    n_neurons: int = field(metadata=meta(doc="neurons per network", ge=1, le=32))
+    n_neurons: int = field(
+        metadata=meta(
+            doc="neurons per network (kernels unroll over neurons: compile time grows as N^2)",
+            ge=1,
+            le=16,
+        )
+    )
     tau_range: tuple[float, float] = field(
         metadata=meta(doc="time constants in [lo, hi]", unit=_NTU, gt=0, increasing=True)
     )
