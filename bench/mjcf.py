@@ -210,7 +210,7 @@ def servo_gains(model, *, dt: float = 0.01) -> np.ndarray:
     )
     # Joints couple: scale down until every mode of the explicit servo is stable too.
     rho = np.max(np.abs(np.linalg.eigvals(dt * minv @ np.diag(kv))))
-    return kv * min(1.0, SERVO_GAIN / rho)
+    return kv * min(1.0, SERVO_GAIN / rho) if rho > 0 else kv
 
 
 def standing_qpos(model, slope_deg: float = 0.0) -> np.ndarray:

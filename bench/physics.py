@@ -20,8 +20,6 @@ a biped dropped from 0.5 m that falls over; resting penetration and creep of a b
 standing 5 s on the flat and on the 8.6 degree slope).
 """
 
-from __future__ import annotations
-
 import argparse
 import json
 import os
@@ -507,10 +505,16 @@ def _worker_cmd(name: str, args, **over) -> list[str]:
 def _run_worker(name: str, args, **over) -> dict:
     cmd = _worker_cmd(name, args, **over)
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    if proc.returncode != 0:
-        sys.stderr.write(proc.stderr[-4000:])
-        return {"error": proc.stderr.strip().splitlines()[-1] if proc.stderr else "failed"}
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    if proc.returncode == 0:
+        return json.loads(proc.stdout.strip().splitlines()[-1])
+    sys.stderr.write(proc.stderr[-4000:])
+    # Keep the rows a worker finished before it failed (it prints each to stderr).
+    rows = []
+    for line in proc.stderr.splitlines():
+        if line.startswith('{"n_envs"'):
+            rows.append(json.loads(line))
+    last = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else "failed"
+    return {"error": last, "rows": rows}
 
 
 def _startup(args, cache_dir: str) -> dict:
@@ -539,23 +543,90 @@ def _fmt(x, spec=".0f"):
     return "n/a" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
 
 
+def _get(d: dict, *keys):
+    for k in keys:
+        if not isinstance(d, dict) or k not in d:
+            return None
+        d = d[k]
+    return d
+
+
 def report(results: dict) -> str:
-    lines = [
-        "| N | threads | ours (biped-steps/s) | MuJoCo (biped-steps/s) | ours / MuJoCo |",
-        "|---:|---:|---:|---:|---:|",
-    ]
+    """The results as Markdown (the tables of bench/RESULTS.md)."""
+    host = "ours-host_steps_per_s"
+    has_host = any(host in r for r in results["throughput"])
+    head = "| N | threads | ours (biped-steps/s) | MuJoCo (biped-steps/s) | ours / MuJoCo |"
+    rule = "|---:|---:|---:|---:|---:|"
+    if has_host:
+        head += " ours, host loop | host / MuJoCo |"
+        rule += "---:|---:|"
+    lines = [head + " load (1 min) |", rule + "---:|"]
     for row in results["throughput"]:
         o, m = row.get("ours_steps_per_s"), row.get("mujoco_steps_per_s")
-        ratio = o / m if o and m else None
-        lines.append(
-            f"| {row['n_envs']} | {row['threads']} | {_fmt(o)} | {_fmt(m)} | {_fmt(ratio, '.2f')} |"
-        )
+        cells = [str(row["n_envs"]), str(row["threads"]), _fmt(o), _fmt(m)]
+        cells.append(_fmt(o / m if o and m else None, ".2f"))
+        if has_host:
+            h = row.get(host)
+            cells += [_fmt(h), _fmt(h / m if h and m else None, ".2f")]
+        cells.append(_fmt(row.get("loadavg_1min"), ".1f"))
+        lines.append("| " + " | ".join(cells) + " |")
+    if results["throughput"]:
+        r0 = results["throughput"][0]
+        errs = [r.get("ours_errors") for r in results["throughput"] if "ours_errors" in r]
+        fallen = [r.get("ours_fallen") for r in results["throughput"] if "ours_fallen" in r]
+        lines.append("")
+        lines.append(f"{r0['steps']} steps per episode; best of the repeats.")
+        if errs:
+            lines.append(f"ours: bipeds with an error code: {errs}; fraction fallen: {fallen}")
+    if "check" in results:
+        lines.append(f"MuJoCo workload check (N = 100): {json.dumps(results['check'])}")
     lines.append("")
-    for k in ("check", "cold", "warm", "rss_ours", "rss_mujoco"):
-        if k in results:
-            lines.append(f"{k}: {json.dumps(results[k])}")
-    for row in results.get("contact", {}).get("rows", []):
-        lines.append(f"contact: {json.dumps(row)}")
+    for k, label in (("cold", "cold start (empty cache)"), ("warm", "warm start (same cache)")):
+        r = results.get(k)
+        if r is None:
+            continue
+        if "error" in r:
+            lines.append(f"- {label}: failed: {r['error']}")
+            continue
+        lines.append(
+            f"- {label}: process start to first step done {_fmt(r['to_first_step_s'], '.1f')} s "
+            f"(ti.init {_fmt(r['init_s'], '.1f')} s, BipedSim {_fmt(r['build_s'], '.1f')} s, "
+            f"first step {_fmt(r['first_step_s'], '.2f')} s, second "
+            f"{_fmt(r['second_step_s'], '.4f')} s; step-kernel compile "
+            f"{_fmt(r['compile_s'], '.1f')} s)"
+        )
+    for k, label in (("rss_ours", "ours"), ("rss_mujoco", "MuJoCo")):
+        r = results.get(k)
+        if r is None:
+            continue
+        if "error" in r:
+            lines.append(f"- peak RSS, {label}: failed: {r['error']}")
+            continue
+        extra = f", of which controls {r['controls_gib']:.2f} GiB" if "controls_gib" in r else ""
+        lines.append(
+            f"- peak RSS, {label}, N = {r['n_envs']}, {r['steps']} steps: "
+            f"{r['peak_gib']:.2f} GiB (after init {r['after_init_gib']:.2f} GiB{extra})"
+        )
+    rows = _get(results, "contact", "rows") or []
+    if rows:
+        lines += [
+            "",
+            "| scene | engine | max penetration (mm) | resting penetration, last 1 s (mm) "
+            "| creep along the ground, 1-5 s (mm) | drift in the last 1 s (mm) |",
+            "|---|---|---:|---:|---:|---:|",
+        ]
+        for row in rows:
+            for e, label in (("ours", "ours"), ("mujoco", "MuJoCo")):
+                c = row.get(e)
+                if c is None:
+                    continue
+                lines.append(
+                    f"| {row['scene']} | {label} | {_fmt(c['max_penetration_mm'], '.2f')} | "
+                    f"{_fmt(c['resting_penetration_mm'], '.3f')} | {_fmt(c['creep_mm'], '.3f')} | "
+                    f"{_fmt(c['drift_last_s_mm'], '.3f')} |"
+                )
+    if "contact" in results and "error" in results["contact"]:
+        lines.append(f"contact: failed: {results['contact']['error']}")
     return "\n".join(lines)
 
 
