@@ -287,6 +287,16 @@ COMMANDS: tuple[Command, ...] = (
         see._args_view,
         see.cmd_view,
     ),
+    Command(
+        "replay",
+        "re-simulate a saved champion and record it (.rrd)",
+        "Re-run a champion of DIR/champions.npz with the evaluation kernel under "
+        "DIR/config.toml (optionally with another mass scale, slope or episode length) "
+        "and write DIR/replays/<champion>.rrd (or -o FILE.rrd) and its trajectory .npz. "
+        "Unchanged, the replayed fitness equals the recorded one bit for bit.",
+        see._args_replay,
+        see.cmd_replay,
+    ),
 )
 
 

@@ -7,7 +7,9 @@
   127.0.0.1. With no display it serves the web viewer instead and says how to
   reach it (an SSH tunnel) or connect a native viewer. ``DIR`` without a
   ``recording.rrd`` gets one from its saved data first.
-- ``cpg replay DIR``: re-simulates a saved champion (``runner.replay``).
+- ``cpg replay DIR``: re-simulates a saved champion with the evaluation
+  kernel (``runner.replay``), writes ``DIR/replays/<champion>.rrd`` and its
+  trajectory ``.npz``, and rewrites ``DIR/recording.rrd`` with a tab for it.
 
 Each command is a pair ``_args_<name>(parser)`` / ``cmd_<name>(args) -> int``,
 rows of ``runner.cli.COMMANDS``.
@@ -198,4 +200,59 @@ def _screenshot(files, args: argparse.Namespace) -> int:
         _err(f"cpg view: {type(e).__name__}: {e}")
         return EXIT_FAILED
     print(out)
+    return EXIT_OK
+
+
+# ---------------------------------------------------------------------------
+# cpg replay
+
+
+def _args_replay(p: argparse.ArgumentParser) -> None:
+    p.add_argument("dir", metavar="DIR", help="an evolution run directory (with champions.npz)")
+    p.add_argument("--strategy", help="random | center_crossing | adaptive (default: the best)")
+    p.add_argument("--run", type=int, metavar="K", help="the champion of replicate K")
+    p.add_argument(
+        "--rank", type=int, default=0, metavar="R", help="else the R-th best run (0 = best)"
+    )
+    p.add_argument("--mass-scale", type=float, metavar="X", help="multiply every mass by X")
+    p.add_argument("--slope", type=float, metavar="DEG", help="ground slope in degrees")
+    p.add_argument("--seconds", type=float, metavar="T", help="episode length in seconds")
+    p.add_argument("-o", "--out", metavar="FILE.rrd", help="default: DIR/replays/<champion>.rrd")
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from runner import recorders, replay, saved
+    from runner.config import ConfigError
+    from runner.taichi_env import init_taichi
+
+    try:
+        champ = replay.select(args.dir, args.strategy, args.run, args.rank)
+        cfg = replay.replay_config(args.dir, args.mass_scale, args.slope, args.seconds)
+    except (saved.MissingData, replay.ReplayError) as e:
+        _err(f"cpg replay: {e}")
+        return EXIT_USAGE
+    except ConfigError as e:
+        for line in e.messages:
+            _err(line)
+        return EXIT_USAGE
+    init_taichi(cfg.experiment.threads, quiet=True)
+    info = replay.replay(
+        args.dir,
+        champ.strategy,
+        champ.replicate,
+        mass_scale=args.mass_scale,
+        slope_deg=args.slope,
+        seconds=args.seconds,
+        out=args.out,
+    )
+    if not args.out:  # the run's recording gains the replay's tab
+        recorders.record_run(args.dir)
+    if not args.quiet:
+        same = "" if info["changed"] else f" (bit-identical: {info['bit_identical']})"
+        print(
+            f"{info['champion']}: fitness {info['fitness_replayed']:.6f} m replayed, "
+            f"{info['fitness_recorded']:.6f} m recorded{same}; {info['frames']} frames"
+        )
+        print(info["rrd"])
     return EXIT_OK

@@ -26,7 +26,7 @@ FORMATS = ("png", "svg")
 
 
 def _save(rundir, fig, name: str) -> None:
-    with plt.rc_context({"svg.hashsalt": "cpg-biped", "svg.fonttype": "path"}):
+    with plt.rc_context({"svg.hashsalt": "cpg-biped", "svg.fonttype": "none"}):
         for fmt in FORMATS:
             meta = _PNG_META if fmt == "png" else _SVG_META
             with rundir.atomic_path(f"figures/{name}.{fmt}") as tmp:
