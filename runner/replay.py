@@ -19,7 +19,6 @@ Changed parameters (``--mass-scale``, ``--slope``, ``--seconds``) become
 ``fitness.episode``, checked like any config.
 """
 
-from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
@@ -152,10 +151,7 @@ def make_evaluator(cfg):
     """An evaluator of the evolution's own capacity: a biped's episode does not
     depend on the batch, and the same field shapes reuse the compiled kernel
     (a new capacity is a new compilation)."""
-    evo = cfg.evolution
-    n_runs = len(evo.strategies) * evo.runs
-    capacity = min(evo.batch_runs or n_runs, n_runs) * evo.population
-    return _evaluator_class()(cfg, capacity)
+    return _evaluator_class()(cfg, cfg.evolution.batch_bipeds)
 
 
 def evaluate(cfg, champ: Champion, evaluator=None) -> tuple[float, dict]:
