@@ -83,7 +83,7 @@ def test_all_errors_at_once_with_lines(write):
 @pytest.mark.parametrize(
     "body, expected",
     [
-        ("[ctrnn]\nn_neurons = 33\n", "walk.toml:4: ctrnn.n_neurons: must be <= 32, got 33"),
+        ("[ctrnn]\nn_neurons = 17\n", "walk.toml:4: ctrnn.n_neurons: must be <= 16, got 17"),
         ("[ctrnn]\nn_neurons = 0\n", "walk.toml:4: ctrnn.n_neurons: must be >= 1, got 0"),
         (
             "[ctrnn]\nclip_bias = 1\n",
@@ -192,7 +192,7 @@ def test_array_of_tables(write):
         """
     )
     assert errors(path) == [
-        "walk.toml:11: census.settings[1].n_neurons: must be <= 32, got 40",
+        "walk.toml:11: census.settings[1].n_neurons: must be <= 16, got 40",
         "walk.toml:12: census.settings[1].tau_range[1]: expected a number, got string 'a'",
         "walk.toml:13: census.settings[1].wrong: unknown key (valid: n_neurons, tau_range)",
         "walk.toml:15: census.settings[2].n_neurons: missing required key",
