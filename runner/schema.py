@@ -280,9 +280,13 @@ class Evolution:
     bounds: Literal["clip", "reflect"] = field(
         default="reflect", metadata=meta(doc="how mutated genes are kept in [-1, 1]")
     )
-    batch_runs: int = field(
-        default=0,
-        metadata=meta(doc="runs evaluated together in one kernel launch, 0 = all", ge=0),
+    batch_bipeds: int = field(
+        default=2400,
+        metadata=meta(
+            doc="bipeds per kernel launch: the field capacity, kept fixed so that the compiled "
+            "kernel is reused (offline cache) whatever the experiment's size",
+            ge=1,
+        ),
     )
 
     def check(self) -> list[tuple[str, str]]:

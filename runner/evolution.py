@@ -1,0 +1,302 @@
+"""Evolution runs: strategies x seeds, batched evaluation, checkpoints, resume (Sect. 6, 7.1).
+
+An experiment expands into runs (``expand_runs``): for every strategy of
+``evolution.strategies`` and every replicate k < ``evolution.runs`` one GA run whose seed
+is derived from (experiment seed, strategy, k) alone. Per generation, every run's
+population is decoded (``runner.genome``), all of them are evaluated by
+``runner.episode.Evaluator`` (``evolution.batch_bipeds`` per kernel launch), scored
+(``score``), summarised, and told to their GA (``runner.ga``). Then the whole state is
+written atomically to ``checkpoint.npz`` and ``generations.csv`` is rewritten.
+
+A run's results depend only on its config and seed: each individual's episode is
+independent of its batch (see ``runner.episode``), each run's GA draws from its own
+generator, and the checkpoint holds everything carried between generations, so
+``cpg resume`` after a kill continues with the same bits.
+
+Fitness (Sect. 6): the forward COM displacement at the last pose inside the height band,
+0 for backward walkers (``max(distance, 0)``), 0 with a failure count for physics errors;
+``fitness.on_termination = "zero"`` scores 0 for every episode ended by the band.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+import ctrnn
+from ctrnn.settings import RULE_CODES
+from runner import ga, genome
+from runner.episode import END_ERROR, END_HIGH, END_LOW, END_TIME, Evaluator
+from runner.experiments import networks
+from runner.schema import dump_config
+
+CHECKPOINT = "checkpoint.npz"
+GENERATIONS_CSV = "generations.csv"
+CHAMPIONS = "champions.npz"
+HISTORY_COLUMNS = (
+    "best",
+    "mean",
+    "std",
+    "failed",
+    "oscillating",
+    "ended_time",
+    "ended_low",
+    "ended_high",
+)
+_STRATEGY_CODE = {"random": 1, "center_crossing": 2, "adaptive": 3}
+OSCILLATION_WINDOW = 400  # network steps at the end of the episode checked for activity
+
+
+class CheckpointMismatch(Exception):
+    """The checkpoint was written under another config."""
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One GA run: ``index`` in the experiment's run list, its strategy, replicate, seed."""
+
+    index: int
+    strategy: str
+    replicate: int
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.strategy}-{self.replicate:03d}"
+
+
+def run_seed(experiment_seed: int, strategy: str, replicate: int) -> int:
+    """The seed of run (strategy, replicate): a uint32 from a SeedSequence of the three."""
+    seq = np.random.SeedSequence([int(experiment_seed), _STRATEGY_CODE[strategy], replicate])
+    return int(seq.generate_state(1, np.uint32)[0])
+
+
+def expand_runs(cfg) -> list[RunSpec]:
+    """Strategy-major list of the experiment's runs."""
+    out = []
+    for strategy in cfg.evolution.strategies:
+        for k in range(cfg.evolution.runs):
+            seed = run_seed(cfg.experiment.seed, strategy, k)
+            out.append(RunSpec(len(out), strategy, k, seed))
+    return out
+
+
+def score(result: dict, on_termination: str) -> tuple[np.ndarray, np.ndarray]:
+    """(fitness [B] float64 m, failed [B] bool) from ``Evaluator.evaluate``'s output."""
+    ended = result["ended"]
+    failed = ended == END_ERROR
+    fitness = np.maximum(result["distance"], 0.0)
+    fitness[failed] = 0.0
+    if on_termination == "zero":
+        fitness[(ended == END_LOW) | (ended == END_HIGH)] = 0.0
+    return fitness, failed
+
+
+def oscillating(cfg, strategy: str, weight, tau, bias0, n_steps: int) -> np.ndarray:
+    """[B] bool: some neuron's output changes by more than ``census.activity_threshold``
+    (summed |delta o|) over the last ``OSCILLATION_WINDOW`` steps of the episode's network
+    run (the network gets no input from the body, so this is its episode behaviour)."""
+    spec = genome.get_strategy(strategy)
+    settings = networks.settings_for(cfg, spec.ctrnn_variant)
+    window = min(OSCILLATION_WINDOW, n_steps)
+    record = ctrnn.Record(window=0, summary_window=window)
+    params = ctrnn.Params(weight, tau, bias0)
+    res = ctrnn.simulate(params, np.zeros(tau.shape), n_steps, settings, record=record)
+    return (res.summary.abs_diff_sum > cfg.census.activity_threshold).any(axis=-1)
+
+
+class Evolution:
+    """All runs of an experiment, advanced generation by generation.
+
+    Args:
+        cfg: the validated config; rundir: ``runner.rundir.RunDir``; progress:
+            ``runner.progress.Progress``; evaluator: an ``Evaluator`` to reuse (tests share
+            one, since every new capacity compiles the kernel again).
+    """
+
+    def __init__(self, cfg, rundir, progress, evaluator: Evaluator | None = None):
+        self.cfg = cfg
+        self.rundir = rundir
+        self.progress = progress
+        evo = cfg.evolution
+        self.runs = expand_runs(cfg)
+        self.n_neurons = cfg.ctrnn.n_neurons
+        if evaluator is not None and evaluator.cfg.physics != cfg.physics:
+            raise ValueError("the evaluator was built for another [physics] table")
+        self.evaluator = evaluator or Evaluator(cfg, evo.batch_bipeds)
+        self.evaluator.cfg = cfg  # episode, coupling and fitness settings of this config
+        self.ga_params = {
+            s: ga.GAParams.from_config(evo, genome.get_strategy(s).n_genes(self.n_neurons))
+            for s in evo.strategies
+        }
+        self.config_text = dump_config(cfg)
+        g, n_runs = evo.generations, len(self.runs)
+        self.history = np.full((n_runs, g, len(HISTORY_COLUMNS)), np.nan)
+        self.champions = [
+            np.full((g, self.ga_params[r.strategy].n_genes), np.nan) for r in self.runs
+        ]
+        self.states = [ga.init(self.ga_params[r.strategy], r.seed) for r in self.runs]
+        self.generation = 0
+        self.generation_s: list[float] = []
+
+    # -- state on disk ------------------------------------------------------------------
+
+    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
+        arrays = {
+            "config": np.array(self.config_text),
+            "generation": np.array(self.generation, dtype=np.int64),
+            "history": self.history,
+        }
+        for r, state in zip(self.runs, self.states, strict=True):
+            arrays.update(state.to_arrays(f"r{r.index}_"))
+            arrays[f"r{r.index}_champions"] = self.champions[r.index]
+        return arrays
+
+    def save(self) -> None:
+        """Atomic checkpoint plus the per-generation CSV (both derived from the state)."""
+        self.rundir.write_npz(CHECKPOINT, **self.checkpoint_arrays())
+        self.rundir.write_csv(GENERATIONS_CSV, self.history_rows())
+
+    def load(self) -> bool:
+        """Restore from ``checkpoint.npz`` if there is one; True if restored."""
+        path = self.rundir.path / CHECKPOINT
+        if not path.exists():
+            return False
+        with np.load(path, allow_pickle=False) as data:
+            if str(data["config"]) != self.config_text:
+                raise CheckpointMismatch(
+                    f"{path}: written under another config than {self.rundir.path}/config.toml"
+                )
+            self.generation = int(data["generation"])
+            self.history = np.array(data["history"])
+            for r in self.runs:
+                self.states[r.index] = ga.GAState.from_arrays(data, f"r{r.index}_")
+                self.champions[r.index] = np.array(data[f"r{r.index}_champions"])
+        return True
+
+    def history_rows(self) -> list[dict]:
+        rows = []
+        for r in self.runs:
+            for g in range(self.generation):
+                row = {"strategy": r.strategy, "run": r.replicate, "seed": r.seed, "generation": g}
+                for c, name in enumerate(HISTORY_COLUMNS):
+                    value = self.history[r.index, g, c]
+                    row[name] = int(value) if name.startswith(("failed", "ended")) else value
+                rows.append(row)
+        return rows
+
+    # -- one generation -----------------------------------------------------------------
+
+    def decode(self, r: RunSpec, genomes: np.ndarray):
+        c = self.cfg.ctrnn
+        spec = genome.get_strategy(r.strategy)
+        return genome.decode(
+            spec, genomes, self.n_neurons, c.weight_range, c.bias_range, c.tau_range, r.seed
+        )
+
+    def step(self) -> dict:
+        """Evaluate the current generation of every run, record it, tell the GAs."""
+        cfg, evo = self.cfg, self.cfg.evolution
+        pop = evo.population
+        decoded = [self.decode(r, ga.ask(s)) for r, s in zip(self.runs, self.states, strict=True)]
+        weight = np.concatenate([d[0] for d in decoded])
+        tau = np.concatenate([d[1] for d in decoded])
+        bias0 = np.concatenate([d[2] for d in decoded])
+        adapt = np.repeat([int(r.strategy == "adaptive") for r in self.runs], pop)
+        c = cfg.ctrnn
+        t0 = time.monotonic()
+        result = self.evaluator.evaluate(
+            weight,
+            tau,
+            bias0,
+            adapt,
+            RULE_CODES[c.adaptation],
+            c.coef,
+            c.bias_range if c.clip_bias else 0.0,
+        )
+        eval_s = time.monotonic() - t0
+        fitness, failed = score(result, cfg.fitness.on_termination)
+        n_net_steps = cfg.fitness.warmup_steps + self.evaluator.n_steps
+        g = self.generation
+        for r in self.runs:
+            sl = slice(r.index * pop, (r.index + 1) * pop)
+            f, ended = fitness[sl], result["ended"][sl]
+            osc = oscillating(cfg, r.strategy, *(d[sl] for d in (weight, tau, bias0)), n_net_steps)
+            order = ga.rank(f)
+            self.history[r.index, g] = (
+                f[order[0]],
+                f.mean(),
+                f.std(),
+                failed[sl].sum(),
+                osc.mean(),
+                (ended == END_TIME).sum(),
+                (ended == END_LOW).sum(),
+                (ended == END_HIGH).sum(),
+            )
+            state = self.states[r.index]
+            self.champions[r.index][g] = state.genomes[order[0]]
+            self.states[r.index] = ga.tell(state, f, self.ga_params[r.strategy])
+        self.generation += 1
+        return {
+            "eval_s": eval_s,
+            "bipeds": len(fitness),
+            "physics_steps": int(result["steps"].sum()),
+            "best": float(np.nanmax(self.history[:, g, 0])),
+        }
+
+    # -- the loop -----------------------------------------------------------------------
+
+    def run(self) -> None:
+        """Run (or continue) every generation, checkpointing after each."""
+        evo = self.cfg.evolution
+        resumed = self.load()
+        if resumed:
+            self.progress.log(f"resuming at generation {self.generation} of {evo.generations}")
+        n_runs = len(self.runs)
+        total = n_runs * evo.generations
+        best_so_far = np.nanmax(self.history[:, :, 0]) if self.generation else 0.0
+        with self.progress.task("evolution (run x generation)", total) as task:
+            task.advance(n_runs * self.generation)
+            try:
+                while self.generation < evo.generations:
+                    t0 = time.monotonic()
+                    info = self.step()
+                    self.save()
+                    dt = time.monotonic() - t0
+                    self.generation_s.append(dt)
+                    best_so_far = max(best_so_far, info["best"])
+                    task.advance(
+                        n_runs,
+                        gen=self.generation,
+                        best=best_so_far,
+                        bipeds_per_s=info["bipeds"] / max(info["eval_s"], 1e-9),
+                    )
+            except KeyboardInterrupt:
+                self.save()
+                self.progress.error(
+                    f"interrupted after generation {self.generation}; checkpoint saved. "
+                    f"Resume with: cpg resume {self.rundir.path}"
+                )
+                raise
+        self.write_champions()
+
+    def write_champions(self) -> None:
+        """``champions.npz``: per run the final best and every generation's best, as genomes
+        and decoded parameters (weight, tau, bias0)."""
+        arrays = {}
+        for r in self.runs:
+            gens = self.champions[r.index]
+            f = self.history[r.index, :, 0]
+            final = gens[int(np.nanargmax(f))][None]
+            key = f"{r.strategy}_{r.replicate:03d}"
+            for what, genes in (("final", final), ("generation", gens)):
+                weight, tau, bias = self.decode(r, genes)
+                arrays[f"{key}_{what}_genome"] = genes
+                arrays[f"{key}_{what}_weight"] = weight
+                arrays[f"{key}_{what}_tau"] = tau
+                arrays[f"{key}_{what}_bias0"] = bias
+            arrays[f"{key}_generation_fitness"] = f
+            arrays[f"{key}_seed"] = np.array(r.seed)
+        self.rundir.write_npz(CHAMPIONS, **arrays)

@@ -1,0 +1,239 @@
+"""The evolution end to end at toy size (Sect. 6, 7.1): fused episode kernel, GA, checkpoints.
+
+The body is the test-only "chain" model (two hinged links on a welded anchor, 2 neurons):
+the same fused kernel as the bipeds', but it compiles in well under a minute. Episodes
+are 0.3 s. Checked bit for bit: batch invariance of the kernel, a run's independence of
+the other runs of its experiment, in-process resume, and resume after SIGKILL of a real
+``cpg run`` subprocess (which also runs on another thread count).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from runner import genome
+from runner.episode import END_ERROR, END_HIGH, END_LOW, END_TIME, Evaluator
+from runner.evolution import CHECKPOINT, Evolution, expand_runs, score
+from runner.experiments import table2
+from runner.progress import Progress
+from runner.rundir import RunDir
+from runner.schema import load_config
+
+ROOT = Path(__file__).resolve().parents[2]
+TOY = """
+[experiment]
+kind = "table2_strategies"
+name = "toy"
+seed = 7
+[ctrnn]
+n_neurons = 2
+adaptation = "relax"
+[physics]
+biped = "chain"
+chain_links = 2
+[evolution]
+runs = 2
+population = 6
+generations = 4
+batch_bipeds = 48
+mutation_probability = 0.5
+[coupling]
+mapping = "velocity"
+[fitness]
+episode = 0.3
+warmup_steps = 10
+height_lo = 0.8
+height_hi = 1.1
+"""
+
+
+def toy_config(tmp_path, extra: str = "", name: str = "toy.toml"):
+    path = tmp_path / name
+    path.write_text(TOY + extra)
+    return load_config(path)
+
+
+def _one_thread(text: str) -> str:
+    return text.replace('name = "toy"', 'name = "toy"\nthreads = 1')
+
+
+@pytest.fixture(scope="module")
+def toy(tmp_path_factory):
+    """(config, evaluator): one Evaluator for the module (each capacity compiles anew).
+
+    A one-generation ``cpg run`` subprocess goes first: Taichi writes its offline cache
+    only when a process exits (a SIGKILLed one never does), so this run pays the cold
+    compilation once for the subprocesses below, and this process loads it if its compile
+    settings match.
+    """
+    tmp = tmp_path_factory.mktemp("toy")
+    (tmp / "warm.toml").write_text(_one_thread(TOY).replace("generations = 4", "generations = 1"))
+    warm = _cpg("run", str(tmp / "warm.toml"), "--out", str(tmp / "warm"), "--quiet", cwd=tmp)
+    _, err = warm.communicate(timeout=600)
+    assert warm.returncode == 0, err.decode()
+    cfg = toy_config(tmp)
+    return cfg, Evaluator(cfg, cfg.evolution.batch_bipeds)
+
+
+def _networks(n: int, seed: int = 0):
+    """n decoded networks cycling through the strategies, with their adapt flags."""
+    rng = np.random.default_rng(seed)
+    ws, taus, biases, adapt = [], [], [], []
+    for k in range(n):
+        name = ("random", "center_crossing", "adaptive")[k % 3]
+        spec = genome.STRATEGIES[name]
+        w, tau, b = genome.decode(
+            spec, rng.uniform(-1, 1, (1, spec.n_genes(2))), 2, 16, 16, (0.5, 5), 3
+        )
+        ws.append(w), taus.append(tau), biases.append(b), adapt.append(int(name == "adaptive"))
+    return np.concatenate(ws), np.concatenate(taus), np.concatenate(biases), np.array(adapt)
+
+
+def _evaluate(ev, nets, index):
+    w, tau, b, a = nets
+    return ev.evaluate(w[index], tau[index], b[index], a[index], 1, 0.01, 0.0)
+
+
+def test_episode_is_batch_invariant_bit_for_bit(toy):
+    _, ev = toy
+    nets = _networks(60)
+    full = _evaluate(ev, nets, np.arange(60))  # two launches: capacity 48
+    perm = np.random.default_rng(1).permutation(60)
+    shuffled = _evaluate(ev, nets, perm)
+    alone = _evaluate(ev, nets, np.array([37]))
+    for key in ("distance", "ended", "steps", "errno"):
+        np.testing.assert_array_equal(shuffled[key], full[key][perm])
+        np.testing.assert_array_equal(alone[key], full[key][[37]])
+    assert np.unique(full["distance"]).size > 10  # the networks really differ
+    ended = full["ended"]
+    assert set(ended) <= {END_TIME, END_LOW, END_HIGH, END_ERROR}
+    n_steps = ev.n_steps
+    assert np.all(full["steps"][ended == END_TIME] == n_steps)
+    assert np.all(full["steps"][ended != END_TIME] < n_steps + 1)
+    assert (ended != END_TIME).any() and (ended == END_TIME).any()  # the band ends some
+
+
+def test_score_rules():
+    result = {
+        "distance": np.array([1.5, -0.4, 2.0, 0.7, 0.9]),
+        "ended": np.array([END_TIME, END_TIME, END_ERROR, END_LOW, END_HIGH]),
+    }
+    fit, failed = score(result, "distance")
+    np.testing.assert_array_equal(fit, [1.5, 0.0, 0.0, 0.7, 0.9])
+    np.testing.assert_array_equal(failed, [False, False, True, False, False])
+    fit, _ = score(result, "zero")
+    np.testing.assert_array_equal(fit, [1.5, 0.0, 0.0, 0.0, 0.0])
+
+
+def _evolve(cfg, ev, path) -> Evolution:
+    evo = Evolution(cfg, RunDir.create(path), Progress(quiet=True), evaluator=ev)
+    evo.run()
+    return evo
+
+
+def test_toy_evolution_outputs_and_elitism(toy, tmp_path):
+    cfg, ev = toy
+    evo = _evolve(cfg, ev, tmp_path / "run")
+    best = evo.history[:, :, 0]
+    assert np.all(np.diff(best, axis=1) >= 0)  # elitism with deterministic fitness
+    assert np.all(evo.history[:, :, 1] <= best)
+    results = table2.report(evo.rundir, evo, Progress(quiet=True))
+    assert set(results["strategies"]) == {"random", "center_crossing", "adaptive"}
+    for v in results["strategies"].values():
+        assert v["runs"] == 2 and {"best_mean", "best_std", "average_mean", "average_std"} <= set(v)
+    d = tmp_path / "run"
+    for name in ("generations.csv", "champions.npz", "checkpoint.npz", "tables/table2.md",
+                 "tables/table2.csv", "tables/fig5.csv", "figures/fig5.png"):  # fmt: skip
+        assert (d / name).is_file(), name
+    assert len((d / "generations.csv").read_text().splitlines()) == 1 + 6 * 4
+    with np.load(d / "champions.npz") as champs:
+        assert champs["adaptive_001_final_genome"].shape == (1, 6)
+        assert champs["random_000_generation_weight"].shape == (4, 2, 2)
+    assert "| adaptive |" in (d / "tables/table2.md").read_text()
+
+
+def test_a_run_does_not_depend_on_the_other_runs(toy, tmp_path):
+    cfg, ev = toy
+    full = _evolve(cfg, ev, tmp_path / "all")
+    evo = dataclasses.replace(cfg.evolution, strategies=("adaptive",), runs=1)
+    alone = _evolve(dataclasses.replace(cfg, evolution=evo), ev, tmp_path / "one")
+    k = next(r.index for r in expand_runs(cfg) if r.name == "adaptive-000")
+    np.testing.assert_array_equal(alone.history[0], full.history[k])
+    np.testing.assert_array_equal(alone.states[0].genomes, full.states[k].genomes)
+
+
+def test_resume_in_process_is_bit_identical(toy, tmp_path):
+    cfg, ev = toy
+    reference = _evolve(cfg, ev, tmp_path / "ref")
+    part = Evolution(cfg, RunDir.create(tmp_path / "part"), Progress(quiet=True), evaluator=ev)
+    part.step()
+    part.save()  # "killed" after generation 1
+    resumed = Evolution(cfg, RunDir(tmp_path / "part"), Progress(quiet=True), evaluator=ev)
+    resumed.run()
+    assert resumed.generation == 4
+    ref_arrays, res_arrays = reference.checkpoint_arrays(), resumed.checkpoint_arrays()
+    assert ref_arrays.keys() == res_arrays.keys()
+    for key in ref_arrays:
+        np.testing.assert_array_equal(res_arrays[key], ref_arrays[key], err_msg=key)
+
+
+def _cpg(*args, cwd):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-m", "runner", *args]
+    return subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def _checkpoint_generation(path: Path) -> int:
+    try:
+        with np.load(path / CHECKPOINT) as data:
+            return int(data["generation"])
+    except (OSError, KeyError, ValueError, EOFError):
+        return 0
+
+
+def test_sigkill_then_cpg_resume_is_bit_identical(toy, tmp_path):
+    """A real ``cpg run`` (1 thread) killed mid-run, then ``cpg resume``: same bits as an
+    uninterrupted in-process run (2 threads)."""
+    _, ev = toy
+    longer = TOY.replace("generations = 4", "generations = 30").replace("seed = 7", "seed = 8")
+    longer = _one_thread(longer)
+    (tmp_path / "long.toml").write_text(longer)
+    cfg = load_config(tmp_path / "long.toml")
+    out = tmp_path / "killed"
+    proc = _cpg("run", str(tmp_path / "long.toml"), "--out", str(out), "--quiet", cwd=tmp_path)
+    deadline = time.monotonic() + 300
+    while _checkpoint_generation(out) < 3 and proc.poll() is None:
+        assert time.monotonic() < deadline, "no checkpoint in time"
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run finished before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    killed_at = _checkpoint_generation(out)
+    assert 3 <= killed_at < 30
+    resumed = _cpg("resume", str(out), "--quiet", cwd=tmp_path)
+    _, err = resumed.communicate(timeout=200)
+    assert resumed.returncode == 0, err.decode()
+    reference = Evolution(
+        dataclasses.replace(cfg, experiment=dataclasses.replace(cfg.experiment, threads=0)),
+        RunDir.create(tmp_path / "ref"),
+        Progress(quiet=True),
+        evaluator=ev,
+    )
+    reference.run()
+    with np.load(out / CHECKPOINT) as data:
+        np.testing.assert_array_equal(data["history"], reference.history)
+        for r in reference.runs:
+            np.testing.assert_array_equal(
+                data[f"r{r.index}_genomes"], reference.states[r.index].genomes
+            )
+    assert (out / "results.json").is_file()
+    assert "previous_manifests" in (out / "manifest.json").read_text()
