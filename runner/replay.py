@@ -19,7 +19,6 @@ Changed parameters (``--mass-scale``, ``--slope``, ``--seconds``) become
 ``fitness.episode``, checked like any config.
 """
 
-
 import dataclasses
 from pathlib import Path
 
@@ -147,11 +146,22 @@ def _args(cfg, champ: Champion) -> tuple:
     )
 
 
+_EVALUATORS: dict = {}
+
+
 def make_evaluator(cfg):
-    """An evaluator of the evolution's own capacity: a biped's episode does not
-    depend on the batch, and the same field shapes reuse the compiled kernel
-    (a new capacity is a new compilation)."""
-    return _evaluator_class()(cfg, cfg.evolution.batch_bipeds)
+    """An evaluator of the evolution's own capacity (``evolution.batch_bipeds``:
+    a biped's episode does not depend on its batch). One per ``[physics]`` table
+    and capacity is kept for the process, since each new one compiles the kernel
+    anew; like ``runner.evolution.Evolution``, it takes this ``cfg``'s episode,
+    coupling and fitness settings."""
+    key = (cfg.physics, cfg.evolution.batch_bipeds)
+    evaluator = _EVALUATORS.get(key)
+    if evaluator is None:
+        evaluator = _EVALUATORS[key] = _evaluator_class()(cfg, cfg.evolution.batch_bipeds)
+    evaluator.cfg = cfg
+    evaluator.steps_override = None
+    return evaluator
 
 
 def evaluate(cfg, champ: Champion, evaluator=None) -> tuple[float, dict]:

@@ -1,0 +1,168 @@
+"""cpg replay: a saved champion re-simulated by the evaluation kernel.
+
+The toy evolution is ``tests/runner/test_evolution.py``'s (the test-only "chain"
+body, 0.3 s episodes, the same capacity), so the compiled episode kernel comes
+from the offline cache. Checked: the replayed fitness equals the one recorded
+during the evolution bit for bit; the frames are the evaluated motion (the
+centre of mass moves by the episode's distance); changed parameters are
+reported as such; selection errors name what is saved.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from runner import cli, replay, saved, trajectory
+from runner.config import ConfigError
+from runner.episode import END_TIME
+from runner.evolution import Evolution
+from runner.progress import Progress
+from runner.rundir import RunDir, new_manifest
+from runner.schema import dump_config, load_config
+from tests.runner.saved_runs import evolution_run
+
+# The same [physics], [coupling], [fitness] and batch_bipeds as test_evolution's TOY:
+# the same compiled kernel.
+TOY = """
+[experiment]
+kind = "table2_strategies"
+name = "toy"
+seed = 11
+[ctrnn]
+n_neurons = 2
+adaptation = "relax"
+[physics]
+biped = "chain"
+chain_links = 2
+[evolution]
+strategies = ["center_crossing", "adaptive"]
+runs = 2
+population = 6
+generations = 3
+batch_bipeds = 48
+mutation_probability = 0.5
+[coupling]
+mapping = "velocity"
+[fitness]
+episode = 0.3
+warmup_steps = 10
+height_lo = 0.8
+height_hi = 1.1
+"""
+
+
+@pytest.fixture(scope="module")
+def evolved(tmp_path_factory):
+    """A finished toy evolution, evaluated by the evaluator the replays use (one
+    compilation for the module)."""
+    root = tmp_path_factory.mktemp("evolved")
+    (root / "toy.toml").write_text(TOY)
+    cfg = load_config(root / "toy.toml")
+    rd = RunDir.create(root / "run")
+    rd.write_text("config.toml", dump_config(cfg))
+    rd.write_json("manifest.json", new_manifest(11, cfg.experiment.kind, "toy", ["test"]))
+    Evolution(cfg, rd, Progress(quiet=True), evaluator=replay.make_evaluator(cfg)).run()
+    return rd.path
+
+
+def test_every_champion_replays_to_its_recorded_fitness_bit_for_bit(evolved):
+    cfg = replay.replay_config(evolved)
+    evaluator = replay.make_evaluator(cfg)
+    champs = saved.champions(evolved)
+    assert sorted(champs) == [
+        "adaptive_000",
+        "adaptive_001",
+        "center_crossing_000",
+        "center_crossing_001",
+    ]
+    for key in champs:
+        strategy, _, run = key.rpartition("_")
+        champ = replay.select(evolved, strategy, int(run))
+        fitness, _ = replay.evaluate(cfg, champ, evaluator)
+        assert fitness == champ.fitness, key  # exact: the same kernel on the same inputs
+
+
+def test_replay_records_the_evaluated_motion(evolved):
+    info = replay.replay(evolved, "adaptive", rank=0)
+    assert info["bit_identical"] and not info["changed"]
+    rrd, npz = evolved / "replays" / "adaptive_000.rrd", evolved / "replays" / "adaptive_000.npz"
+    best = replay.select(evolved, "adaptive", rank=0)
+    if best.replicate != 0:
+        rrd = evolved / "replays" / f"{best.key}.rrd"
+        npz = rrd.with_suffix(".npz")
+    assert rrd.is_file() and npz.is_file()
+    model, traj, meta = trajectory.load(npz)
+    assert meta["fitness_replayed"] == best.fitness
+    assert traj.n_steps == info["steps"] + 1  # frame 0 is the initial pose
+    cfg = replay.replay_config(evolved)
+    _, result = replay.evaluate(cfg, best)
+    # The fitness is the forward displacement of the centre of mass at the last
+    # pose inside the height band: the frames must show exactly that motion.
+    last = traj.n_steps - 1 if int(result["ended"][0]) == END_TIME else traj.n_steps - 2
+    moved = traj.com[last, 0] - traj.com[0, 0]  # flat ground: forward is +x
+    assert moved == pytest.approx(float(result["distance"][0]), abs=1e-9)
+    assert np.all(traj.activation > 0) and np.all(traj.activation < 1)
+
+
+def test_cli_replay_with_a_shorter_episode(evolved, capsys):
+    code = cli.main(["replay", str(evolved), "--strategy", "center_crossing", "--run", "1",
+                     "--seconds", "0.1"])  # fmt: skip
+    assert code == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("center_crossing_001: fitness ")
+    assert "bit-identical" not in out[0]  # the episode changed: no claim of identity
+    assert out[1] == str(evolved / "replays" / "center_crossing_001-0.1s.rrd")
+    _, traj, meta = trajectory.load(evolved / "replays" / "center_crossing_001-0.1s.npz")
+    assert meta["changed"] and meta["episode_s"] == 0.1 and traj.n_steps <= 11
+    # The run's recording was rewritten with a tab per saved replay.
+    from rerun.chunk import RrdReader
+
+    paths = {c.entity_path for c in RrdReader(evolved / "recording.rrd").stream().to_chunks()}
+    assert "/replay/center_crossing_001-0.1s/ground" in paths
+
+
+# ---------------------------------------------------------------------------
+# Selection and configuration (no simulation).
+
+
+def _with_params(rd: RunDir) -> RunDir:
+    arrays = saved.npz(rd.path / "champions.npz")
+    for key in list(arrays):
+        if key.endswith("_final_genome"):
+            stem = key[: -len("_genome")]
+            arrays[f"{stem}_weight"] = np.zeros((1, 2, 2))
+            arrays[f"{stem}_tau"] = np.ones((1, 2))
+            arrays[f"{stem}_bias0"] = np.zeros((1, 2))
+    rd.write_npz("champions.npz", **arrays)
+    return rd
+
+
+def test_select_by_run_rank_and_best(tmp_path):
+    rd = _with_params(evolution_run(tmp_path / "e", n_runs=3, n_gen=4, replay=False))
+    assert replay.select(rd.path).key == "adaptive_002"  # the best of all
+    assert replay.select(rd.path, "random", run=1).key == "random_001"
+    ranked = [replay.select(rd.path, "center_crossing", rank=r).replicate for r in range(3)]
+    assert ranked == [2, 1, 0]
+    with pytest.raises(replay.ReplayError, match="saved: adaptive, center_crossing, random"):
+        replay.select(rd.path, "plain")
+    with pytest.raises(
+        replay.ReplayError, match="no run 7 of strategy 'random'; saved runs: 0, 1, 2"
+    ):
+        replay.select(rd.path, "random", run=7)
+    with pytest.raises(replay.ReplayError, match="--rank 3: strategy 'random' has 3 runs"):
+        replay.select(rd.path, "random", rank=3)
+
+
+def test_replay_config_overrides_are_checked(tmp_path):
+    (tmp_path / "toy.toml").write_text(TOY)
+    evolved = RunDir.create(tmp_path / "run")
+    evolved.write_text("config.toml", dump_config(load_config(tmp_path / "toy.toml")))
+    evolved = evolved.path
+    cfg = replay.replay_config(evolved, mass_scale=5, slope_deg=8.6, seconds=0.2)
+    assert (cfg.physics.mass_scale, cfg.physics.slope_deg, cfg.fitness.episode) == (5, 8.6, 0.2)
+    with pytest.raises(ConfigError) as e:
+        replay.replay_config(evolved, slope_deg=60)
+    assert "physics.slope_deg" in e.value.messages[0]
+    with pytest.raises(saved.MissingData):
+        replay.replay_config(tmp_path / "nowhere")
