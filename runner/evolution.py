@@ -139,7 +139,7 @@ class Evolution:
         ]
         self.states = [ga.init(self.ga_params[r.strategy], r.seed) for r in self.runs]
         self.generation = 0
-        self.generation_s: list[float] = []
+        self.generation_s: list[dict] = []  # timings of this process's generations
 
     # -- state on disk ------------------------------------------------------------------
 
@@ -265,7 +265,15 @@ class Evolution:
                     info = self.step()
                     self.save()
                     dt = time.monotonic() - t0
-                    self.generation_s.append(dt)
+                    self.generation_s.append(
+                        {
+                            "generation": self.generation - 1,
+                            "wall_s": dt,
+                            "eval_s": info["eval_s"],
+                            "bipeds": info["bipeds"],
+                            "physics_steps": info["physics_steps"],
+                        }
+                    )
                     best_so_far = max(best_so_far, info["best"])
                     task.advance(
                         n_runs,

@@ -158,7 +158,7 @@ def report(rundir, evolution: Evolution, progress) -> dict:
         data = fig5_data(evolution)
         rundir.write_csv("tables/fig5.csv", {k: v.tolist() for k, v in data.items()})
         figures_evolution.fig5(rundir, saved.evolution_curves(rundir.path))
-    evolution.rundir.update_manifest(evolution={"generation_s": evolution.generation_s})
+    evolution.rundir.update_manifest(evolution={"generations": evolution.generation_s})
     for s, v in summary.items():
         progress.log(
             f"{s}: best {_fmt(v['best_mean'], v['best_std'])}, "
