@@ -66,11 +66,11 @@ def open_rrd(
     """A recording stream saving to ``path`` (atomically, on success only).
 
     ``blueprint`` becomes the file's default layout. The recording id defaults
-    to a hash of the path's name, so regenerating a file keeps its identity in
-    an open viewer.
+    to a hash of the absolute path: regenerating a file keeps its identity in an
+    open viewer, and two runs' ``recording.rrd`` opened together stay apart.
     """
     path = Path(path)
-    rid = recording_id or hashlib.sha256(path.name.encode()).hexdigest()[:32]
+    rid = recording_id or hashlib.sha256(str(path.resolve()).encode()).hexdigest()[:32]
     with RunDir(path.parent).atomic_path(path.name) as tmp:
         rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid)
         rec.save(tmp, default_blueprint=blueprint)
