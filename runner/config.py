@@ -19,8 +19,16 @@ checks live in a dataclass's ``check(self) -> list[tuple[str, str]]`` returning
 
 Extending: a new section is a new dataclass and one field on the root; a new
 field type is one branch in ``_Walker.convert`` (and ``_toml_value`` for
-``dump_toml``). A future sweep syntax (a TOML list where a scalar is expected)
-belongs in ``_Walker.convert`` as well.
+``dump_toml``).
+
+Sweeps (``runner.config_sweep``): a root dataclass with a ``sweep`` field that
+``__init__`` does not take accepts a list where a single value is expected (a list
+of lists for a tuple field); every element is checked like that value, the field
+keeps the first one and ``root.sweep`` records ``((dotted key, values), ...)``.
+Each point of the sweep is then built again, so that cross-field checks see its
+values (their errors end ``(sweep point LABEL)``). The root's optional classmethod
+``sweep_refusal(raw)`` says why a config takes no sweep (every list is then an error),
+``check_sweep()`` checks the sweep itself and ``sweep_groups()`` names zipped keys.
 """
 
 from __future__ import annotations
@@ -36,6 +44,7 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any, Literal
 
+from runner import config_sweep
 from runner.toml_locate import Locator, Source
 
 if sys.version_info >= (3, 11):
@@ -43,7 +52,17 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["ConfigError", "Locator", "Meta", "Source", "dump_toml", "field_meta", "load", "meta"]
+__all__ = [
+    "ConfigError",
+    "Locator",
+    "Meta",
+    "Source",
+    "dump_toml",
+    "field_meta",
+    "load",
+    "meta",
+    "sweep_points",
+]
 
 
 class ConfigError(Exception):
@@ -158,6 +177,8 @@ def _nouns(tp: Any) -> tuple[str, str]:
         return ("a string", "strings")
     if dataclasses.is_dataclass(tp):
         return ("a table", "tables")
+    if typing.get_origin(tp) is tuple:
+        return ("an array", "arrays")
     return _NOUNS.get(tp, (str(tp), str(tp)))
 
 
@@ -182,8 +203,11 @@ _INVALID: Any = object()
 class _Walker:
     """Converts a raw TOML dict into dataclasses, collecting (path, message)."""
 
-    def __init__(self) -> None:
+    def __init__(self, sweeps: bool = False, refusal: str | None = None) -> None:
         self.errors: list[tuple[str, str]] = []
+        self.sweeps = sweeps  # a list where one value is expected is a sweep
+        self.refusal = refusal  # why this config takes no sweep (an error per list)
+        self.sweep: dict[str, tuple] = {}  # dotted key -> values, in walk order
 
     def error(self, path: str, message: str) -> Any:
         self.errors.append((path, message))
@@ -247,9 +271,26 @@ class _Walker:
     def convert(self, value: Any, tp: Any, path: str, m: Meta) -> Any:
         if dataclasses.is_dataclass(tp):
             return self.build(tp, value, path)
+        if self.sweeps and _is_sweep(value, tp):
+            return self.convert_sweep(value, tp, path, m)
         if typing.get_origin(tp) is tuple:
             return self.convert_tuple(value, tp, path, m)
         return self.convert_scalar(value, tp, path, m)
+
+    def convert_sweep(self, value: list, tp: Any, path: str, m: Meta) -> Any:
+        """A sweep: every element converted as one value of the field (``path[i]``)."""
+        if not value or self.refusal:
+            args = typing.get_args(tp)
+            n = "" if len(args) == 2 and args[1] is Ellipsis else f"{len(args)} "
+            one = f"an array of {n}{_nouns(args[0])[1]}" if args else _nouns(tp)[0]
+            why = f" (a list of values is a sweep: {self.refusal})" if value else ""
+            return self.error(path, f"expected {one}, got {_describe(value)}{why}")
+        one = self.convert_tuple if typing.get_origin(tp) is tuple else self.convert_scalar
+        items = [one(v, tp, f"{path}[{i}]", m) for i, v in enumerate(value)]
+        if any(v is _INVALID for v in items):
+            return _INVALID
+        self.sweep[path] = tuple(items)
+        return items[0]
 
     def convert_tuple(self, value: Any, tp: Any, path: str, m: Meta) -> Any:
         args = typing.get_args(tp)
@@ -312,6 +353,30 @@ class _Walker:
                 got = _toml_value(value)
                 return self.error(path, f"must be {op} {_fmt_bound(bound)}, got {got}")
         return value
+
+
+def _is_scalar_type(tp: Any) -> bool:
+    return tp in (int, float, bool, str) or typing.get_origin(tp) is Literal
+
+
+def _is_sweep(value: Any, tp: Any) -> bool:
+    """A list where one scalar is expected, or a list holding lists where one tuple of
+    scalars is expected (a plain list is the tuple's own value)."""
+    if not isinstance(value, list):
+        return False
+    if _is_scalar_type(tp):
+        return True
+    args = typing.get_args(tp)
+    return (
+        typing.get_origin(tp) is tuple
+        and bool(args)
+        and _is_scalar_type(args[0])
+        and any(isinstance(v, list) for v in value)
+    )
+
+
+def _takes_sweeps(cls: type) -> bool:
+    return any(f.name == "sweep" and not f.init for f in dataclasses.fields(cls))
 
 
 def _is_table(tp: Any) -> bool:
@@ -451,12 +516,34 @@ def read_toml(path: str | Path) -> tuple[dict, str]:
 
 def build(cls: type, raw: dict, source: Source) -> Any:
     """Convert ``raw`` into ``cls``; raises ConfigError with every error line."""
-    walker = _Walker()
+    refuse = getattr(cls, "sweep_refusal", None)
+    walker = _Walker(_takes_sweeps(cls), refuse(raw) if callable(refuse) else None)
     obj = walker.build(cls, raw, "")
+    if not walker.errors and walker.sweeps:
+        obj = _resolve_sweep(cls, obj, raw, walker)
     if walker.errors:
         ordered = sorted(walker.errors, key=lambda e: source.order(e[0]))  # stable
         raise ConfigError([source.format(path, msg) for path, msg in ordered])
     return obj
+
+
+def _resolve_sweep(cls: type, obj: Any, raw: dict, walker: _Walker) -> Any:
+    """Record the sweep on ``obj`` and check it and each of its points."""
+
+    def point_errors(point_raw: dict) -> list[tuple[str, str]]:
+        point = _Walker()
+        point.build(cls, point_raw, "")
+        return point.errors
+
+    object.__setattr__(obj, "sweep", tuple(walker.sweep.items()))
+    for key, message in config_sweep.check(obj, _deepcopy(raw), point_errors):
+        walker.error(key, message)
+    return obj
+
+
+def sweep_points(obj: Any) -> list[tuple[str, Any]]:
+    """(label, concrete config) per point of ``obj.sweep`` (``runner.config_sweep``)."""
+    return config_sweep.points(obj)
 
 
 def load(
@@ -494,7 +581,8 @@ def dump_toml(obj: Any, header: str = "") -> str:
     ``load`` of the result gives back an equal object.
     """
     lines = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
-    _dump_table(obj, "", lines, array=False)
+    sweep = dict(getattr(obj, "sweep", ()) or ()) if _takes_sweeps(type(obj)) else {}
+    _dump_table(obj, "", lines, array=False, sweep=sweep)
     return "\n".join(lines).strip("\n") + "\n"
 
 
@@ -505,7 +593,18 @@ def _comment(f: dataclasses.Field) -> str:
     return f"# {m.doc}" + (f" [{m.unit}]" if m.unit else "")
 
 
-def _dump_table(obj: Any, path: str, lines: list[str], array: bool, doc: str = "") -> None:
+def _dump_table(
+    obj: Any,
+    path: str,
+    lines: list[str],
+    array: bool,
+    doc: str = "",
+    sweep: dict | None = None,
+    at: str = "",
+) -> None:
+    """``path``: the table's header path; ``at``: its indexed path (``a.b[1]``), the
+    key of swept values (written back as their list)."""
+    sweep = sweep or {}
     fields = [f for f in dataclasses.fields(obj) if f.init]
     if path:
         lines.append("")
@@ -524,14 +623,17 @@ def _dump_table(obj: Any, path: str, lines: list[str], array: bool, doc: str = "
         comment = _comment(f)
         if comment:
             lines.append(comment)
+        if _join(at, f.name) in sweep:
+            value = list(sweep[_join(at, f.name)])
         lines.append(f"{f.name} = {_toml_value(value)}")
     for f, value in tables:
         sub = _join(path, f.name)
         if isinstance(value, tuple):
             for i, item in enumerate(value):
-                _dump_table(item, sub, lines, array=True, doc="" if i else _comment(f))
+                doc_i = "" if i else _comment(f)
+                _dump_table(item, sub, lines, True, doc_i, sweep, f"{_join(at, f.name)}[{i}]")
         else:
-            _dump_table(value, sub, lines, array=False)
+            _dump_table(value, sub, lines, False, sweep=sweep, at=_join(at, f.name))
 
 
 def _comment_for_table(obj: Any) -> str:

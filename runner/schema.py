@@ -18,7 +18,7 @@ from typing import Literal
 
 from runner import config as _config
 from runner.config import meta
-from runner.experiments import EXPERIMENTS
+from runner.experiments import EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 _NTU = "network time units"
@@ -37,11 +37,22 @@ class Experiment:
     )
     seed: int = field(default=0, metadata=meta(doc="experiment seed; runs derive theirs", ge=0))
     threads: int = field(default=0, metadata=meta(doc="CPU threads for Taichi, 0 = all", ge=0))
+    sweep_zip: tuple[tuple[str, ...], ...] = field(
+        default=(),
+        metadata=meta(
+            doc="groups of swept keys whose lists are taken together, as one sweep axis, "
+            'e.g. [["physics.biped", "ctrnn.n_neurons"]] (the others: cross product)'
+        ),
+    )
 
     def check(self) -> list[tuple[str, str]]:
+        errors = []
         if not _NAME_RE.match(self.name):
-            return [("name", f"must be letters, digits, '.', '_' or '-', got {self.name!r}")]
-        return []
+            errors.append(("name", f"must be letters, digits, '.', '_' or '-', got {self.name!r}"))
+        for i, group in enumerate(self.sweep_zip):
+            if len(group) < 2:
+                errors.append((f"sweep_zip[{i}]", f"a group needs two keys or more, got {group}"))
+        return errors
 
 
 @dataclass(frozen=True)
@@ -367,6 +378,61 @@ class Config:
     evolution: Evolution = field(default_factory=Evolution, metadata=meta(doc="the GA"))
     fitness: Fitness = field(default_factory=Fitness, metadata=meta(doc="fitness"))
     coupling: Coupling = field(default_factory=Coupling, metadata=meta(doc="neurons to joints"))
+    sweep: tuple[tuple[str, tuple], ...] = field(
+        default=(),
+        init=False,
+        metadata=meta(
+            doc="swept keys and their values, ((dotted key, values), ...) in schema order: "
+            "set by the loader from lists given where one value is expected "
+            "(runner.config_sweep; sweep_points gives the concrete configs)"
+        ),
+    )
+
+    @classmethod
+    def sweep_refusal(cls, raw: dict) -> str | None:
+        """Why the raw config takes no sweep (its kind runs one configuration), or None."""
+        experiment = raw.get("experiment")
+        kind = experiment.get("kind") if isinstance(experiment, dict) else None
+        if isinstance(kind, str) and kind in EXPERIMENTS and kind not in SWEEP_KINDS:
+            return f"experiment.kind {kind!r} runs one configuration; sweeps: " + ", ".join(
+                SWEEP_KINDS
+            )
+        return None
+
+    def sweep_groups(self) -> tuple[tuple[str, ...], ...]:
+        """Swept keys taken together (``experiment.sweep_zip``)."""
+        return self.experiment.sweep_zip
+
+    def check_sweep(self) -> list[tuple[str, str]]:
+        """The sweep's own errors (keys are full dotted paths)."""
+        swept = dict(self.sweep)
+        errors = [
+            (k, "cannot be swept")
+            for k in swept
+            if k.startswith("experiment.") and k != "experiment.seed"
+        ]
+        zipped: set[str] = set()
+        for i, group in enumerate(self.experiment.sweep_zip):
+            for j, key in enumerate(group):
+                where = f"experiment.sweep_zip[{i}][{j}]"
+                if key not in swept:
+                    errors.append((where, f"{key!r} is not swept (give it a list of values)"))
+                elif key in zipped:
+                    errors.append((where, f"{key!r} is in two groups"))
+                zipped.add(key)
+            lengths = {k: len(swept[k]) for k in group if k in swept}
+            if len(set(lengths.values())) > 1:
+                got = ", ".join(f"{k} ({n})" for k, n in lengths.items())
+                errors.append((f"experiment.sweep_zip[{i}]", f"lists of unequal length: {got}"))
+        for key, values in swept.items():
+            if key not in zipped and len(set(values)) != len(values):
+                errors.append((key, f"swept values must not repeat, got {_toml(values)}"))
+        for i, group in enumerate(self.experiment.sweep_zip):
+            rows = list(zip(*(swept[k] for k in group if k in swept), strict=False))
+            dup = next((r for j, r in enumerate(rows) if r in rows[:j]), None)
+            if dup is not None:
+                errors.append((f"experiment.sweep_zip[{i}]", f"values {_toml(dup)} repeat"))
+        return errors
 
     def check(self) -> list[tuple[str, str]]:
         errors = []
@@ -376,7 +442,7 @@ class Config:
                 errors.append(
                     (f"{key}.window", f"must be at least ctrnn.dt = {self.ctrnn.dt}, got {window}")
                 )
-        if self.experiment.kind.startswith("table2") and self.ctrnn.n_neurons != (
+        if self.experiment.kind in EVOLUTION_KINDS and self.ctrnn.n_neurons != (
             self.physics.n_joints
         ):
             errors.append(
@@ -387,6 +453,16 @@ class Config:
                 )
             )
         return errors
+
+
+def _toml(values: tuple) -> str:
+    return _config._toml_value(list(values))
+
+
+def sweep_points(cfg: Config) -> list[tuple[str, Config]]:
+    """(label, concrete config) per point of ``cfg.sweep`` (``runner.config_sweep``);
+    ``[("", cfg)]`` when nothing is swept."""
+    return _config.sweep_points(cfg)
 
 
 def steps(duration: float, dt: float) -> int:

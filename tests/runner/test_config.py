@@ -75,7 +75,9 @@ def test_all_errors_at_once_with_lines(write):
         "walk.toml:9: ctrnn.tau_range: must be increasing, got [5.0, 0.5]",
         "walk.toml:10: ctrnn.variant: unknown variant 'adaptiv' "
         "(valid: plain, center_crossing, adaptive)",
-        "walk.toml:11: ctrnn.bias_range: expected a number, got array [1, 2]",
+        "walk.toml:11: ctrnn.bias_range: expected a number, got array [1, 2] (a list of "
+        "values is a sweep: experiment.kind 'fig1_initial_conditions' runs one "
+        "configuration; sweeps: paper_evolution)",
         "walk.toml:13: fig3: unknown table (did you mean 'fig2'?)",
     ]
 
@@ -156,7 +158,7 @@ def test_experiment_section_errors(write):
     assert errors(path) == [
         "walk.toml:2: experiment.kind: unknown kind 'fig9' "
         "(valid: fig1_initial_conditions, fig2_noise, oscillation_census, "
-        "table2_strategies)",
+        "table2_strategies, paper_evolution)",
         "walk.toml:4: experiment.seed: must be >= 0, got -1",
     ]
     assert errors(write("")) == ["walk.toml: experiment.kind: missing required key"]
