@@ -277,12 +277,16 @@ def record_evolution(run_dir: str | Path) -> Path:
     from runner.recording import biped_views, ground_range, log_biped, log_ground
 
     run_dir = Path(run_dir)
-    curves = saved.evolution_curves(run_dir)
+    with open(run_dir / saved.GENERATIONS_CSV, encoding="utf-8") as f:
+        header = f.readline().strip().split(",")
+    by = "coef" if "coef" in header else "strategy"  # a coef sweep (Fig. 10) or Table 2
+    curves = saved.evolution_curves(run_dir, by=by)
+    curves = {(f"coef {k:g}" if by == "coef" else k): c for k, c in curves.items()}
     replays = sorted((run_dir / "replays").glob("*.npz"))
     loaded = [(p.stem, *trajectory.load(p)) for p in replays]
     views = [
         rrb.TimeSeriesView(
-            origin=f"fitness/{label}",
+            origin=f"fitness/{str(label).replace(' ', '_')}",
             name=f"{label}: best (red) and average (blue), mean over {len(c['best'])} runs +- sd",
         )
         for label, c in curves.items()
@@ -296,7 +300,7 @@ def record_evolution(run_dir: str | Path) -> Path:
     out = run_dir / RECORDING
     with open_rrd(out, bp) as rec:
         for label, c in curves.items():
-            _log_curves(rec, str(label), c)
+            _log_curves(rec, str(label).replace(" ", "_"), c)
         rec.log(
             "champions",
             rr.TextDocument(_champion_table(run_dir), media_type="text/markdown"),

@@ -9,7 +9,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from physics.model import build_model, quat_to_mat
-from runner import cli, recorders, recording
+from runner import cli, recorders, recording, saved
 from runner.experiments import EXPERIMENTS
 from runner.rundir import RunDir
 from tests.runner.biped_synth import synthetic_walk
@@ -280,3 +280,13 @@ def test_trajectory_round_trips_with_its_model(simple, tmp_path):
     for f in ("body_pos", "body_quat", "com", "activation", "joint_q", "contact_pos"):
         np.testing.assert_array_equal(getattr(back, f), getattr(traj, f))
     assert back.contact_count is None and back.dt == traj.dt
+
+
+def test_a_coef_sweep_is_recorded_per_coef(tmp_path):
+    rd = evolution_run(tmp_path / "e", n_runs=2, n_gen=3, replay=False)
+    rows = saved.rows(rd.path / "generations.csv")
+    for r in rows:
+        r["coef"] = {"random": 0.005, "center_crossing": 0.01, "adaptive": 0.1}[r["strategy"]]
+    rd.write_csv("generations.csv", rows)
+    ents = read_rrd(recorders.record_run(rd.path))
+    assert {"/fitness/coef_0.005/summary", "/fitness/coef_0.1/summary"} <= set(ents)
