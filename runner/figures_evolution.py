@@ -21,6 +21,7 @@ import json
 
 import numpy as np
 
+from physics.model import quat_to_mat
 from runner import figures
 from runner.figures import plt
 from runner.recording import node_groups
@@ -105,10 +106,8 @@ def fig10(rundir, sweep: dict[float, dict[str, np.ndarray]], name: str = "fig10"
 
 def _geom_outline(model, g: int, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
     """A geom's side-view (x, z) outline in the world: cylinders and capsules as
-    their axis segment, boxes as their bottom face's long edge, spheres as a circle."""
-    from runner.recording import _quat_mat
-
-    r_g = rot @ _quat_mat(model.geom_quat[g])
+    their axis segment, boxes as their side rectangle, spheres as a circle."""
+    r_g = rot @ quat_to_mat(model.geom_quat[g])
     c = pos + rot @ model.geom_pos[g]
     size = model.geom_size[g]
     kind = model.geom_type[g]
@@ -127,8 +126,6 @@ def _geom_outline(model, g: int, pos: np.ndarray, rot: np.ndarray) -> np.ndarray
 
 def _draw_pose(ax, model, traj, k: int, dx: float) -> None:
     """Biped at step ``k``, shifted by ``dx`` along x."""
-    from runner.recording import _quat_mat
-
     for g in range(model.n_geoms):
         b = int(model.geom_body[g])
         name = model.body_name[b]
@@ -138,7 +135,7 @@ def _draw_pose(ax, model, traj, k: int, dx: float) -> None:
             color = _LEFT
         else:
             color = "0.35"
-        rot = _quat_mat(traj.body_quat[k, b])
+        rot = quat_to_mat(traj.body_quat[k, b])
         xz = _geom_outline(model, g, np.asarray(traj.body_pos[k, b]), rot)
         is_limb = model.geom_type[g] in ("cylinder", "capsule")
         ax.plot(xz[:, 0] + dx, xz[:, 1], color=color, lw=2.2 if is_limb else 1.0)

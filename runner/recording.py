@@ -37,6 +37,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from physics.model import quat_to_mat
 from runner.rundir import RunDir
 from runner.trajectory import BipedTrajectory, kinematic_trajectory, mat_to_quat
 
@@ -93,17 +94,6 @@ def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
     return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
 
 
-def _quat_mat(q_wxyz: np.ndarray) -> np.ndarray:
-    w, x, y, z = np.asarray(q_wxyz, float) / np.linalg.norm(q_wxyz)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 # ---------------------------------------------------------------------------
 # Static scene: body shapes and the ground.
 
@@ -144,7 +134,7 @@ def body_shapes(model, i_b: int) -> dict[str, rr.AsComponents]:
             ends = np.array(
                 [
                     model.geom_pos[g]
-                    - _quat_mat(model.geom_quat[g]) @ [0, 0, model.geom_size[g, 1]]
+                    - quat_to_mat(model.geom_quat[g]) @ [0, 0, model.geom_size[g, 1]]
                     for g in sel
                 ],
                 dtype=np.float32,
