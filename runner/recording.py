@@ -1,8 +1,9 @@
 """Rerun recordings (``.rrd`` files) written from plain arrays, columnar.
 
 Everything here logs with ``send_columns``: one call per entity for a whole
-trajectory, never one ``log`` call per body per step (measured: 100 bipeds x
-800 steps log in about half a second this way against minutes row by row).
+trajectory, never one ``log`` call per body per step (measured here: 100
+bipeds x 800 steps with shapes, centre of mass and contacts log in 1.1 s into
+25 MB; row by row, a colleague measured 106 s and 361 MB).
 Recordings are files (``RecordingStream.save``), written through a temp name
 and renamed into place, so a crash never leaves half a recording under the
 real name. Nothing here simulates: callers pass saved or freshly computed
@@ -39,9 +40,11 @@ import rerun.blueprint as rrb
 
 from physics.model import quat_to_mat
 from runner.rundir import RunDir
-from runner.trajectory import BipedTrajectory, kinematic_trajectory, mat_to_quat
-
-__all__ = ["BipedTrajectory", "kinematic_trajectory", "mat_to_quat"]  # re-exported
+from runner.trajectory import (  # noqa: F401  (re-exported for the loggers' callers)
+    BipedTrajectory,
+    kinematic_trajectory,
+    mat_to_quat,
+)
 
 APPLICATION_ID = "cpg_biped"
 STEP = "step"
