@@ -1,0 +1,105 @@
+"""Geom-versus-ground-plane contacts: candidate points (NumPy) and detection (Taichi).
+
+Every geom is reduced to candidate points with a radius (box corners, cylinder end-rim
+points, capsule end-sphere centres, the sphere's centre), and only points on the convex
+hull of a body's candidates are kept: a plane can only touch a rigid body's hull, so the
+inner corners of the concave sole (and the shared corners of its segments) never make
+contacts. That keeps a foot at 28 candidates instead of 48.
+
+The plane passes through the world origin with unit normal ``n`` (the 8.6 degree slope
+rises along +x: n = (-sin s, 0, cos s)). A candidate is an active contact when its
+separation ``dist = n . p - radius`` is below ``CONTACT_MARGIN`` now or would be after
+one free step (speculative contact: a row with a positive separation only forbids
+closing the gap faster than dist / dt, so a fast foot stops at the surface instead of
+sinking one step deep into it).
+"""
+
+import numpy as np
+import taichi as ti
+
+from physics.model import BipedModel, geom_sample_points
+
+CONTACT_MARGIN = 2e-3  # m: contacts this close are kept as (speculative) rows
+N_RIM_POINTS = 8  # per cylinder end: an octagon, at most r (1 - cos 22.5 deg) = 3.8 mm off
+ERR_CONTACT_OVERFLOW = 4
+
+
+def _fibonacci_sphere(n: int) -> np.ndarray:
+    k = np.arange(n) + 0.5
+    phi = np.arccos(1 - 2 * k / n)
+    theta = np.pi * (1 + 5**0.5) * k
+    return np.stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)], 1)
+
+
+def contact_candidates(model: BipedModel, n_dirs: int = 6000):
+    """Candidate contact points of a model, hull-filtered.
+
+    Returns:
+        (cand_body (k,) int32, cand_pos (k, 3) m in the body frame, cand_radius (k,) m).
+    """
+    bodies, points, radii = [], [], []
+    dirs = _fibonacci_sphere(n_dirs)
+    for i_b in range(model.n_bodies):
+        pts, rad = [], []
+        for g in np.flatnonzero(model.geom_body == i_b):
+            for p, r in geom_sample_points(
+                model.geom_type[g],
+                model.geom_pos[g],
+                model.geom_quat[g],
+                model.geom_size[g],
+                n_rim=N_RIM_POINTS,
+            ):
+                if any(
+                    np.allclose(p, q, atol=1e-9) and abs(r - s) < 1e-12
+                    for q, s in zip(pts, rad, strict=True)
+                ):
+                    continue
+                pts.append(p)
+                rad.append(r)
+        pts_a, rad_a = np.array(pts), np.array(rad)
+        # Support value of each point in each direction; keep points that are (nearly)
+        # the support in at least one sampled direction, i.e. hull vertices.
+        support = pts_a @ dirs.T + rad_a[:, None]
+        keep = (support >= support.max(0, keepdims=True) - 1e-10).any(1)
+        for p, r in zip(pts_a[keep], rad_a[keep], strict=True):
+            bodies.append(i_b)
+            points.append(p)
+            radii.append(r)
+    return np.array(bodies, np.int32), np.array(points), np.array(radii)
+
+
+@ti.func
+def func_contacts(model: ti.template(), state: ti.template(), params: ti.template(), i_e):
+    """Detect the active contacts of biped i_e.
+
+    Needs body frames and twists (func_forward_kinematics, func_body_twists). Writes
+    state.n_contacts[i_e], and for i_c < n_contacts: contact_cand (candidate index),
+    contact_pos (world point on the body surface, m), contact_dist (separation, m,
+    negative when penetrating). Zeroes the warm-start impulses of inactive candidates.
+    Sets state.errno[i_e] = ERR_CONTACT_OVERFLOW when more than max_contacts are active.
+    """
+    normal = params.plane_normal[None]
+    dt = params.dt[None]
+    g_n = normal.dot(params.gravity[None])
+    n_c = 0
+    for i_k in range(model.n_cand):
+        i_b = model.cand_body[i_k]
+        rot = state.xrot[i_e, i_b]
+        p = state.xpos[i_e, i_b] + rot @ model.cand_pos[i_k]
+        radius = model.cand_radius[i_k]
+        dist = normal.dot(p) - radius
+        p_surf = p - radius * normal
+        vel = state.twist_v[i_e, i_b] + state.twist_w[i_e, i_b].cross(p_surf)
+        dist_next = dist + dt * normal.dot(vel) + dt * dt * g_n
+        if ti.min(dist, dist_next) < CONTACT_MARGIN:
+            if n_c < state.max_contacts:
+                state.contact_cand[i_e, n_c] = i_k
+                state.contact_pos[i_e, n_c] = p_surf
+                state.contact_dist[i_e, n_c] = dist
+                n_c += 1
+            else:
+                state.errno[i_e] = ERR_CONTACT_OVERFLOW
+        else:
+            for k in ti.static(range(3)):
+                state.cand_lambda[i_e, i_k, k] = 0.0
+    state.n_contacts[i_e] = n_c

@@ -1,0 +1,143 @@
+"""A direct solve of the constraint rows on a guessed active set (Taichi funcs).
+
+Projected Gauss-Seidel converges slowly on the stiffest mode of a standing biped: the
+whole body rocking on a 3 cm sole, where a tangential impulse at the feet acts with a
+lever 60 times longer than the normal impulses that resist it. A few tenths of a mm
+of creep per 5 s remained after 20 sweeps. So before the sweeps we try the exact
+answer: rows whose impulse was positive last step (and the friction rows of such
+contacts) are taken as equalities J v = b, softened by a tiny compliance eps_r, which
+turns the problem into one SPD system on the free DoFs only (6 while every motor
+holds):
+
+    (M_FF + sum_r J_rF^T J_rF / eps_r) v_F = M_FF v0_F + sum_r J_rF^T (b_r - J_rP v_P) / eps_r
+    lambda_r = (b_r - J_r v) / eps_r
+
+If every impulse is within its bounds and no other row is violated, that is the
+solution of the complementarity problem and PGS is skipped; otherwise the impulses
+(clipped to their bounds) warm-start PGS. eps_r = DIRECT_EPS / (J_r M^-1 J_r^T)
+leaves a relative constraint error of about DIRECT_EPS.
+"""
+
+import taichi as ti
+
+from physics.dynamics import func_cholesky, func_cholesky_solve
+from physics.kinematics import F
+
+ROW_LIMIT_LO, ROW_LIMIT_HI, ROW_NORMAL, ROW_FRICTION = 1, 2, 3, 4
+DIRECT_EPS = 1e-9  # relative compliance of the rows taken as equalities
+DIRECT_TOL_IMPULSE = 1e-10  # N s: a row impulse below -this fails the check
+DIRECT_TOL_VEL = 1e-7  # m/s: an inactive row violated by more fails the check
+DIRECT_ROUNDS = 4  # active-set rounds before falling back to PGS
+
+
+@ti.func
+def func_guess_active(state: ti.template(), i_e, n_rows):
+    """Initial guess from the warm-start impulses: unilateral rows with lambda > 0."""
+    for r in range(n_rows):
+        state.row_act[i_e, r] = ti.cast(state.row_lam[i_e, r] > 0.0, ti.i32)
+
+
+@ti.func
+def func_row_active(state: ti.template(), i_e, r):
+    """A friction row is active with its contact's normal row."""
+    active = state.row_act[i_e, r]
+    if state.row_kind[i_e, r] >= ROW_FRICTION:
+        active = state.row_act[i_e, ti.cast(state.row_lo[i_e, r], ti.i32)]
+    return active
+
+
+@ti.func
+def func_equality_solve(model: ti.template(), state: ti.template(), i_e, n_rows):
+    """Solve with the active rows as (softened) equalities; returns (v local, n_active)."""
+    nd = ti.static(model.n_dofs)
+    nf = state.n_free[i_e]
+    for a in range(nf):
+        i = state.free_idx[i_e, a]
+        rhs = ti.cast(0.0, F)
+        for b in range(nf):
+            j = state.free_idx[i_e, b]
+            m_ij = state.mass[i_e, i, j]
+            rhs += m_ij * state.vstart[i_e, 0, j]
+            if b <= a:
+                state.hmat[i_e, a, b] = m_ij
+        state.tmp[i_e, 0, a] = rhs
+    n_active = 0
+    for r in range(n_rows):
+        if func_row_active(state, i_e, r) == 1:
+            n_active += 1
+            w = state.row_invd[i_e, r] / DIRECT_EPS
+            jb = state.row_b[i_e, r]
+            for k in range(nd):
+                jb -= (
+                    (1.0 - state.dof_free[i_e, k])
+                    * state.row_jac[i_e, r, k]
+                    * state.vstart[i_e, 0, k]
+                )
+            for a in range(nf):
+                ja = w * state.row_jac[i_e, r, state.free_idx[i_e, a]]
+                state.tmp[i_e, 0, a] += ja * jb
+                for b in range(a + 1):
+                    state.hmat[i_e, a, b] += ja * state.row_jac[i_e, r, state.free_idx[i_e, b]]
+    v = ti.Vector.zero(F, nd)
+    for k in ti.static(range(nd)):
+        v[k] = state.vstart[i_e, 0, k]
+    if n_active > 0:
+        func_cholesky(state, state.hmat, i_e, nf)
+        func_cholesky_solve(state, i_e, state.tmp, 0, nf)
+        for a in range(nf):
+            i = state.free_idx[i_e, a]
+            for k in ti.static(range(nd)):
+                if k == i:
+                    v[k] = state.tmp[i_e, 0, a]
+    return v, n_active
+
+
+@ti.func
+def func_direct_solve(
+    model: ti.template(), state: ti.template(), params: ti.template(), i_e, n_rows
+):
+    """Active-set rounds of func_equality_solve; returns (ok, v local).
+
+    Each round drops the unilateral rows that pulled (lambda < 0) and adds those
+    violated; ok once a round changes nothing and every impulse is within bounds.
+    Writes row_lam (the solution if ok, else the clipped last guess, for PGS).
+    """
+    nd = ti.static(model.n_dofs)
+    mu = params.mu[None]
+    func_guess_active(state, i_e, n_rows)
+    ok = False
+    v = ti.Vector.zero(F, nd)
+    for _ in range(DIRECT_ROUNDS):
+        v_try, n_active = func_equality_solve(model, state, i_e, n_rows)
+        v = v_try
+        changed = 0
+        for r in range(n_rows):
+            jv = ti.cast(0.0, F)
+            for k in ti.static(range(nd)):
+                jv += state.row_jac[i_e, r, k] * v[k]
+            gap = state.row_b[i_e, r] - jv  # > 0: the row is violated
+            lam = ti.cast(0.0, F)
+            if func_row_active(state, i_e, r) == 1:
+                lam = gap * state.row_invd[i_e, r] / DIRECT_EPS
+            state.row_lam_new[i_e, r] = lam
+            if state.row_kind[i_e, r] < ROW_FRICTION:
+                if state.row_act[i_e, r] == 1 and lam < -DIRECT_TOL_IMPULSE:
+                    state.row_act[i_e, r] = 0
+                    changed = 1
+                elif state.row_act[i_e, r] == 0 and gap > DIRECT_TOL_VEL:
+                    state.row_act[i_e, r] = 1
+                    changed = 1
+        cone_ok = True
+        for r in range(n_rows):
+            lam = state.row_lam_new[i_e, r]
+            lo, hi = state.row_lo[i_e, r], state.row_hi[i_e, r]
+            if state.row_kind[i_e, r] >= ROW_FRICTION:
+                hi = mu * ti.max(state.row_lam_new[i_e, ti.cast(lo, ti.i32)], 0.0)
+                lo = -hi
+                if ti.abs(lam) > hi + DIRECT_TOL_IMPULSE:
+                    cone_ok = False
+            state.row_lam[i_e, r] = ti.min(ti.max(lam, lo), hi)
+        if changed == 0:
+            ok = cone_ok
+            break
+    return ok, v
