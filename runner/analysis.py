@@ -92,3 +92,78 @@ def dominant_period(signal: np.ndarray, dt: float) -> tuple[float, float]:
 def amplitude(signal: np.ndarray) -> float:
     """Peak-to-peak amplitude of a 1-D signal."""
     return float(np.ptp(np.asarray(signal)))
+
+
+# ---------------------------------------------------------------------------
+# Gait rhythm of evolved controllers (Figs. 6-9; Santos & Campo 2012, Sect. 7.1-7.2).
+# Signals are sampled once per network iteration (one network step per physics step),
+# so with ``dt = 1`` periods are in iterations (the paper's "76 time iterations").
+
+# Below this share of its power near the spectral peak a signal has no clear rhythm.
+RHYTHM_SHARE = 0.2
+
+
+def joint_spectrum_period(signals: np.ndarray, dt: float = 1.0) -> tuple[float, float]:
+    """Dominant period of several signals together ``[T, k]``: the peak of the sum of
+    their power spectra (each mean-removed, Hann window; parabolic interpolation), and
+    the share of the summed power within two bins of it. Left and right nodes of a gait
+    share the period and differ in phase, so their spectra add without cancelling.
+    All-constant signals give ``(nan, 0.0)``."""
+    x = np.asarray(signals, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[:, None]
+    x = x - x.mean(axis=0)
+    moving = np.ptp(x, axis=0) >= FIXED_POINT_RANGE
+    if len(x) < 4 or not moving.any():
+        return float("nan"), 0.0
+    w = np.hanning(len(x))[:, None]
+    power = (np.abs(np.fft.rfft(x[:, moving] * w, axis=0)) ** 2).sum(axis=1)
+    power[0] = 0.0
+    k = int(np.argmax(power))
+    shift = 0.0
+    if 0 < k < len(power) - 1:
+        a, b, c = np.log(power[k - 1 : k + 2] + 1e-300)
+        denom = a - 2 * b + c
+        shift = 0.5 * (a - c) / denom if denom != 0 else 0.0
+    freq = (k + shift) / (len(x) * dt)
+    share = power[max(k - 2, 0) : k + 3].sum() / power.sum()
+    return (1.0 / freq if freq > 0 else float("nan")), float(share)
+
+
+def cycle_period(signal: np.ndarray, dt: float = 1.0, hysteresis: float = 0.25) -> float:
+    """Median time between successive upward crossings of a signal's mid-level
+    (cycle detection), with a hysteresis of ``hysteresis`` times its peak-to-peak
+    range so that jitter near the level is not counted. NaN with fewer than two
+    complete cycles."""
+    x = np.asarray(signal, dtype=np.float64)
+    if len(x) < 3 or np.ptp(x) < FIXED_POINT_RANGE:
+        return float("nan")
+    mid, band = 0.5 * (x.max() + x.min()), hysteresis * np.ptp(x) / 2
+    ups, armed = [], False
+    for t, v in enumerate(x):
+        if v < mid - band:
+            armed = True
+        elif v > mid + band and armed:
+            ups.append(t)
+            armed = False
+    if len(ups) < 3:
+        return float("nan")
+    return float(np.median(np.diff(ups)) * dt)
+
+
+def rhythm(outputs: np.ndarray, nodes: list[int], dt: float = 1.0) -> dict:
+    """The rhythm of a group of nodes ``outputs[:, nodes]`` ``[T, N]``: the spectral
+    period of the group (``joint_spectrum_period``), its frequency, the share of power
+    at the peak, and the cycle-detection period of the group's most active node (a
+    cross-check). ``rhythmic`` when the share reaches ``RHYTHM_SHARE``."""
+    sig = np.asarray(outputs, dtype=np.float64)[:, nodes]
+    period, share = joint_spectrum_period(sig, dt)
+    busiest = int(np.argmax(np.ptp(sig, axis=0))) if sig.shape[1] else 0
+    cycle = cycle_period(sig[:, busiest], dt) if sig.shape[1] else float("nan")
+    return {
+        "period": float(period),
+        "frequency": float(1.0 / period) if np.isfinite(period) else float("nan"),
+        "share": share,
+        "cycle_period": cycle,
+        "rhythmic": bool(share >= RHYTHM_SHARE and np.isfinite(period)),
+    }

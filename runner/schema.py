@@ -366,6 +366,35 @@ class Coupling:
 
 
 @dataclass(frozen=True)
+class Analysis:
+    """What the paper experiments measure on evolved champions (Sect. 7.1 end, 7.2)."""
+
+    claim: Literal["", "fig6", "fig7", "fig8", "fig9", "fig10", "mass"] = field(
+        default="",
+        metadata=meta(doc="the paper's claim this run tests (cpg report); empty: none"),
+    )
+    walker_distance: float = field(
+        default=1.0,
+        metadata=meta(
+            doc="a champion is a stable walker when its episode runs all of fitness.episode "
+            "inside the height band and walks at least this far",
+            unit="m",
+            ge=0,
+        ),
+    )
+    replay_frames: bool = field(
+        default=True,
+        metadata=meta(
+            doc="replay each point's best champion frame by frame (gait filmstrip, the body's "
+            "cycle; costs episode^2 / 2 physics steps)"
+        ),
+    )
+    snapshots: int = field(
+        default=8, metadata=meta(doc="poses in a gait filmstrip (Figs. 6-8)", ge=1, le=40)
+    )
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole resolved configuration of a run."""
 
@@ -378,6 +407,9 @@ class Config:
     evolution: Evolution = field(default_factory=Evolution, metadata=meta(doc="the GA"))
     fitness: Fitness = field(default_factory=Fitness, metadata=meta(doc="fitness"))
     coupling: Coupling = field(default_factory=Coupling, metadata=meta(doc="neurons to joints"))
+    analysis: Analysis = field(
+        default_factory=Analysis, metadata=meta(doc="measurements on evolved champions")
+    )
     sweep: tuple[tuple[str, tuple], ...] = field(
         default=(),
         init=False,

@@ -1,0 +1,318 @@
+"""The rest of the paper: Figs. 6-10 and the mass study (Santos & Campo 2012, Sect. 7.1 end, 7.2).
+
+One kind, ``paper_evolution``, for every experiment file of them (``analysis.claim``
+names the claim: fig6, fig7, fig8, fig9, fig10, mass). Per sweep point
+(``runner.sweep``; an unswept config is one point):
+
+1. the evolution of ``runner.evolution`` (strategies x runs, checkpointed, resumable);
+2. every run's champion is evaluated again by the same kernel (``runner.replay.evaluate``):
+   how its episode ended, the distance, and whether it is a *stable walker* (it ran all
+   of ``fitness.episode`` inside the height band and walked at least
+   ``analysis.walker_distance``);
+3. the champions' rhythm: their networks run open loop (the CTRNN takes no input from
+   the body, so its activations in the episode do not depend on it) for the warm-up and
+   the episode, float64 (``ctrnn.simulate_reference``); over the episode's iterations,
+   the hip nodes' and the knee nodes' dominant period (the peak of their summed power
+   spectra, ``runner.analysis.rhythm``; cycle detection as a cross-check), in network
+   iterations (one per physics step of ``physics.dt``) and as a frequency in Hz;
+4. with ``analysis.replay_frames``, the point's best champion is replayed frame by frame
+   (``runner.replay.replay``) into ``replays/<point>-<champion>.rrd`` and ``.npz``; the
+   body's own cycle is the cycle-detection period of its left hip angle.
+
+Then, from the saved data: the top ``generations.csv`` of a sweep (``runner.sweep``),
+``tables/points.csv|md`` (a row per point and strategy), ``tables/champions.csv``, the
+figures of ``cpg figures`` (Fig. 10 for a coef sweep, Fig. 9 from the replays of two or
+more coef values, gait filmstrips) plus ``cycle_<replay>`` (a filmstrip through one gait
+cycle over the activations, as Figs. 6-8) and ``fitness_by_point``; ``results.json``
+holds the per-point numbers that ``cpg report`` reads.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import ctrnn
+from runner import analysis, figures, figures_evolution, genome, replay, saved, sweep, trajectory
+from runner.config_sweep import dirname
+from runner.episode import END_NAMES, END_TIME
+from runner.evolution import Evolution, expand_runs
+from runner.experiments import networks, table2
+
+REPLAYS = "replays"
+
+
+def run(cfg, rundir, progress) -> dict:
+    evaluators: dict = {}  # one per [physics] table: its kernel is compiled once
+    names = sweep.label_names(cfg)
+
+    def run_point(point, progress) -> dict:
+        return evolve_and_measure(point, rundir, progress, evaluators, names)
+
+    done = sweep.run(cfg, rundir, progress, run_point)
+    sweep.merge_generations(cfg, rundir, done)
+    return summarise(cfg, rundir, done, progress)
+
+
+# ---------------------------------------------------------------------------
+# One point.
+
+
+def evolve_and_measure(point, top, progress, evaluators: dict, names: dict) -> dict:
+    cfg = point.cfg
+    evolution = Evolution(cfg, point.rundir, progress, evaluator=evaluators.get(cfg.physics))
+    evaluators[cfg.physics] = evolution.evaluator
+    evolution.run()
+    with progress.phase("champions"):
+        champs = [champion_measures(cfg, point.rundir.path, r, evolution.evaluator)
+                  for r in expand_runs(cfg)]  # fmt: skip
+    best = max(champs, key=lambda c: (c["fitness"], -c["index"]))
+    out = {
+        "label": point.label,
+        "dir": point.relpath,
+        "values": point.columns(names),
+        "strategies": table2.summarise(evolution),
+        "champions": champs,
+        "best": dict(best),
+        "walker_distance": cfg.analysis.walker_distance,
+        "biped": cfg.physics.biped,
+        "mass_scale": cfg.physics.mass_scale,
+        "slope_deg": cfg.physics.slope_deg,
+        "coef": cfg.ctrnn.coef,
+        "physics_dt": cfg.physics.dt,
+    }
+    if cfg.analysis.replay_frames:
+        with progress.phase("replay"):
+            out["best"]["replay"] = replay_best(point, top, best)
+    return out
+
+
+def champion_measures(cfg, run_dir, run_spec, evaluator) -> dict:
+    """How one run's champion walks (re-evaluated) and its nodes' rhythm (open loop)."""
+    champ = replay.select(run_dir, run_spec.strategy, run_spec.replicate)
+    fitness, result = replay.evaluate(cfg, champ, evaluator)
+    ended = int(result["ended"][0])
+    walker = ended == END_TIME and fitness >= cfg.analysis.walker_distance
+    outputs = open_loop_outputs(cfg, champ, evaluator.n_steps)
+    groups = _groups(evaluator.model)
+    hz = 1.0 / cfg.physics.dt  # iterations per second
+    hip = analysis.rhythm(outputs, groups["hip"])
+    knee = analysis.rhythm(outputs, groups["knee"]) if groups["knee"] else None
+    return {
+        "index": run_spec.index,
+        "key": champ.key,
+        "strategy": champ.strategy,
+        "replicate": champ.replicate,
+        "seed": champ.seed,
+        "fitness": fitness,
+        "fitness_recorded": champ.fitness,
+        "ended": END_NAMES[ended],
+        "steps": int(result["steps"][0]),
+        "walker": bool(walker),
+        "hip": {**hip, "frequency_hz": hip["frequency"] * hz},
+        "knee": None if knee is None else {**knee, "frequency_hz": knee["frequency"] * hz},
+    }
+
+
+def _groups(model) -> dict[str, list[int]]:
+    """Hip and knee nodes (``runner.recording.node_groups``); a body without hips (the
+    test chain) has all its nodes as "hip" and none as "knee"."""
+    from runner.recording import node_groups
+
+    g = node_groups(model)
+    if not g["hip"]:
+        return {"hip": list(range(model.n_joints)), "knee": [], "other": []}
+    return g
+
+
+def open_loop_outputs(cfg, champ, n_steps: int) -> np.ndarray:
+    """[n_steps, N] node outputs in the episode's iterations (after the warm-up),
+    float64: the champion's network from y = 0 as in the evaluation kernel."""
+    spec = genome.get_strategy(champ.strategy)
+    settings = networks.settings_for(cfg, spec.ctrnn_variant)
+    weight = champ.weight[None] if champ.weight.ndim == 2 else champ.weight
+    params = ctrnn.Params(weight, champ.tau.reshape(1, -1), champ.bias0.reshape(1, -1))
+    warm = cfg.fitness.warmup_steps
+    res = ctrnn.simulate_reference(params, np.zeros(params.tau.shape), warm + n_steps, settings)
+    return res.output[0, warm + 1 :]
+
+
+def replay_name(point, champ_key: str) -> str:
+    return f"{dirname(point.label)}-{champ_key}" if point.label else champ_key
+
+
+def replay_best(point, top, best: dict) -> dict:
+    """Replay the point's best champion frame by frame into the top ``replays/``;
+    the body's cycle from the saved trajectory."""
+    name = replay_name(point, best["key"])
+    rrd = top.path / REPLAYS / f"{name}.rrd"
+    info = replay.replay(point.rundir.path, best["strategy"], best["replicate"], out=rrd)
+    model, traj, _ = trajectory.load(info["npz"])
+    return {
+        "name": name,
+        "frames": int(info["frames"]),
+        "bit_identical": bool(info["bit_identical"]),
+        "body_cycle_period": body_cycle(model, traj, point.cfg.fitness.warmup_steps),
+    }
+
+
+def body_cycle(model, traj, skip: int = 100) -> float:
+    """Cycle-detection period (iterations) of the first hip joint's angle after the
+    first ``skip`` frames (the first steps from the standing pose); NaN if too short."""
+    hips = _groups(model)["hip"]
+    q = np.asarray(traj.joint_q)[skip:, hips[0]] if hips else np.zeros(0)
+    return analysis.cycle_period(q) if len(q) else float("nan")
+
+
+# ---------------------------------------------------------------------------
+# The whole experiment, from what the points saved.
+
+
+def _mean_sd(values) -> tuple[float, float]:
+    x = np.asarray([v for v in values if v is not None and np.isfinite(v)], dtype=float)
+    if not len(x):
+        return float("nan"), float("nan")
+    return float(x.mean()), float(x.std(ddof=1)) if len(x) > 1 else float("nan")
+
+
+def point_row(res: dict) -> list[dict]:
+    """Rows of ``tables/points.csv`` for one point's results (one per strategy)."""
+    rows = []
+    for strategy, s in res["strategies"].items():
+        champs = [c for c in res["champions"] if c["strategy"] == strategy]
+        hip = [c["hip"]["period"] for c in champs if c["hip"]["rhythmic"]]
+        hip_hz = [c["hip"]["frequency_hz"] for c in champs if c["hip"]["rhythmic"]]
+        knee_hz = [c["knee"]["frequency_hz"] for c in champs if c["knee"] and c["knee"]["rhythmic"]]
+        best = max(champs, key=lambda c: c["fitness"])
+        row = {"point": res["label"], **res["values"], "strategy": strategy, "runs": s["runs"]}
+        row.update(
+            best_mean=s["best_mean"],
+            best_std=s["best_std"],
+            average_mean=s["average_mean"],
+            average_std=s["average_std"],
+            walkers=sum(c["walker"] for c in champs),
+            rhythmic=len(hip),
+            hip_period_mean=_mean_sd(hip)[0],
+            hip_period_std=_mean_sd(hip)[1],
+            hip_hz_mean=_mean_sd(hip_hz)[0],
+            knee_hz_mean=_mean_sd(knee_hz)[0],
+            champion=best["key"],
+            champion_fitness=best["fitness"],
+            champion_ended=best["ended"],
+            champion_hip_period=best["hip"]["period"],
+            champion_hip_cycle=best["hip"]["cycle_period"],
+        )
+        rows.append(row)
+    return rows
+
+
+def _fmt(v, digits=3) -> str:
+    if isinstance(v, float):
+        return "n/a" if not np.isfinite(v) else f"{v:.{digits}f}"
+    return str(v)
+
+
+def write_tables(rundir, cfg, results: list[dict]) -> list[dict]:
+    rows = [row for res in results for row in point_row(res)]
+    rundir.write_csv("tables/points.csv", rows)
+    champs = [
+        {"point": res["label"], **{k: v for k, v in c.items() if k not in ("hip", "knee")},
+         "hip_period": c["hip"]["period"], "hip_hz": c["hip"]["frequency_hz"],
+         "hip_share": c["hip"]["share"], "hip_cycle": c["hip"]["cycle_period"],
+         "knee_hz": c["knee"]["frequency_hz"] if c["knee"] else float("nan")}
+        for res in results for c in res["champions"]
+    ]  # fmt: skip
+    rundir.write_csv("tables/champions.csv", champs)
+    evo = cfg.evolution
+    lines = [
+        f"# {cfg.experiment.name}: per sweep point (claim {cfg.analysis.claim or '-'})",
+        "",
+        f"{evo.runs} runs x {evo.population} individuals x {evo.generations} generations per "
+        f"point and strategy; fitness = distance walked in {cfg.fitness.episode:g} s (m), "
+        "mean ± sd over runs at the last generation. Walkers: champions that ran the whole "
+        f"episode in the height band and walked >= {cfg.analysis.walker_distance:g} m. "
+        "Periods in network iterations (one per physics step), frequencies in Hz.",
+        "",
+        "| point | strategy | best | average | walkers | hip period | hip Hz | knee Hz "
+        "| champion (fitness, end, hip period) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['point'] or '-'} | {r['strategy']} | {_fmt(r['best_mean'])} ± "
+            f"{_fmt(r['best_std'])} | {_fmt(r['average_mean'])} ± {_fmt(r['average_std'])} "
+            f"| {r['walkers']}/{r['runs']} | {_fmt(r['hip_period_mean'], 1)} "
+            f"| {_fmt(r['hip_hz_mean'], 2)} | {_fmt(r['knee_hz_mean'], 2)} "
+            f"| {r['champion']} ({_fmt(r['champion_fitness'])} m, {r['champion_ended']}, "
+            f"{_fmt(r['champion_hip_period'], 1)}) |"
+        )
+    rundir.write_text("tables/points.md", "\n".join(lines) + "\n")
+    return rows
+
+
+def draw(rundir, cfg, results: list[dict], progress) -> None:
+    """Figures from the saved data: those of ``cpg figures``, one gait cycle per replay
+    (``cycle_<replay>``) and the fitness curves per point."""
+    written, skipped = figures.regenerate(rundir.path)
+    for name, reason in skipped:
+        progress.log(f"figure {name} skipped: {reason}")
+    if cfg.sweep:
+        curves = saved.evolution_curves(rundir.path, by="point")
+        figures_evolution.fig5(rundir, curves, name="fitness_by_point")
+    for res in results:
+        rep = res["best"].get("replay")
+        path = rundir.path / REPLAYS / f"{rep['name']}.npz" if rep else None
+        if path is None or not path.is_file():
+            continue
+        model, traj, meta = trajectory.load(path)
+        period = res["best"]["hip"]["period"]
+        steps = cycle_steps(traj.n_steps, period, cfg.analysis.snapshots)
+        where = f"slope {res['slope_deg']:g} deg" if res["slope_deg"] else "flat"
+        title = (
+            f"{rep['name']}: {res['biped']} biped, {where}, mass x{res['mass_scale']:g}, "
+            f"coef {res['coef']:g}; fitness {res['best']['fitness']:.3f} m; hip period "
+            f"{_fmt(period, 1)} iterations"
+        )
+        figures_evolution.filmstrip(
+            rundir, model, traj, f"cycle_{rep['name']}", title, steps, res["slope_deg"]
+        )
+
+
+def cycle_steps(n_frames: int, period: float, count: int, first: int = 100) -> list[int]:
+    """``count`` frames through one gait cycle (``period`` iterations) from ``first``
+    (past the first steps from standing); evenly over the replay when there is no
+    period or the replay is shorter."""
+    if n_frames <= 1:
+        return [0]
+    first = min(first, n_frames // 2)
+    if np.isfinite(period) and first + period < n_frames:
+        return sorted({first + int(round(i * period / count)) for i in range(count)})
+    return figures_evolution.snapshot_steps(n_frames, count=count)
+
+
+def summarise(cfg, rundir, done, progress) -> dict:
+    results = [res for _, res in done]
+    with progress.phase("tables and figures"):
+        rows = write_tables(rundir, cfg, results)
+        draw(rundir, cfg, results, progress)
+    for r in rows:
+        progress.log(
+            f"{r['point'] or cfg.experiment.name} {r['strategy']}: best {_fmt(r['best_mean'])}, "
+            f"average {_fmt(r['average_mean'])}, walkers {r['walkers']}/{r['runs']}, "
+            f"hip period {_fmt(r['hip_period_mean'], 1)} it"
+        )
+    evo = cfg.evolution
+    return {
+        "claim": cfg.analysis.claim,
+        "sweep": {k: list(v) for k, v in cfg.sweep},
+        "points": results,
+        "rows": rows,
+        "protocol": {
+            "runs": evo.runs,
+            "population": evo.population,
+            "generations": evo.generations,
+            "strategies": list(evo.strategies),
+            "episode_s": cfg.fitness.episode,
+            "adaptation": cfg.ctrnn.adaptation,
+            "walker_distance": cfg.analysis.walker_distance,
+        },
+    }
