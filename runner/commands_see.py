@@ -9,7 +9,7 @@
   ``recording.rrd`` gets one from its saved data first.
 - ``cpg replay DIR``: re-simulates a saved champion with the evaluation
   kernel (``runner.replay``), writes ``DIR/replays/<champion>.rrd`` and its
-  trajectory ``.npz``, and rewrites ``DIR/recording.rrd`` with a tab for it.
+  trajectory ``.npz`` (which ``cpg view DIR`` and ``cpg figures DIR`` pick up).
 
 Each command is a pair ``_args_<name>(parser)`` / ``cmd_<name>(args) -> int``,
 rows of ``runner.cli.COMMANDS``.
@@ -222,7 +222,7 @@ def _args_replay(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from runner import recorders, replay, saved
+    from runner import replay, saved
     from runner.config import ConfigError
     from runner.taichi_env import init_taichi
 
@@ -246,8 +246,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
         seconds=args.seconds,
         out=args.out,
     )
-    if not args.out:  # the run's recording gains the replay's tab
-        recorders.record_run(args.dir)
     if not args.quiet:
         same = "" if info["changed"] else f" (bit-identical: {info['bit_identical']})"
         print(

@@ -13,8 +13,9 @@ lays out its figure:
   setting, with a table of the numbers next to the paper's;
 - evolution studies (a ``generations.csv``): fitness curves per strategy (best
   and average per generation, mean over runs with +- one standard deviation,
-  and every run's best), the champions' table, and each saved champion replay
-  (``replays/*.npz``) in its own tab.
+  and every run's best) and the champions' table; each champion replay
+  (``cpg replay``) is its own ``replays/<champion>.rrd``, opened with it by
+  ``cpg view DIR``.
 
 ``RECORDERS`` maps ``experiment.kind`` to a recorder ``(run_dir) -> Path``;
 ``record_run`` picks it from the run directory's manifest.
@@ -216,7 +217,7 @@ def record_census(run_dir: str | Path) -> Path:
 
 
 # ---------------------------------------------------------------------------
-# Evolution studies: fitness curves, champions, replays.
+# Evolution studies: fitness curves and champions.
 
 _LIGHT_RED, _LIGHT_BLUE, _GREY = (240, 150, 150), (150, 190, 225), (110, 110, 110)
 
@@ -271,47 +272,39 @@ def _log_curves(rec, label: str, c: dict) -> None:
 
 
 def record_evolution(run_dir: str | Path) -> Path:
-    """Fitness curves per strategy (``generations.csv``), the champions' table
-    and every saved replay (``replays/*.npz`` from ``cpg replay``) as its own tab."""
-    from runner import trajectory
-    from runner.recording import biped_views, ground_range, log_biped, log_ground
-
+    """Fitness curves per strategy (or per ``coef`` in a sweep) from
+    ``generations.csv`` and the champions' table. Champion replays are their own
+    recordings (``replays/*.rrd`` from ``cpg replay``, on the ``step`` timeline
+    where these curves are on ``generation``); ``cpg view DIR`` opens them all."""
     run_dir = Path(run_dir)
     with open(run_dir / saved.GENERATIONS_CSV, encoding="utf-8") as f:
         header = f.readline().strip().split(",")
     by = "coef" if "coef" in header else "strategy"  # a coef sweep (Fig. 10) or Table 2
     curves = saved.evolution_curves(run_dir, by=by)
-    curves = {(f"coef {k:g}" if by == "coef" else k): c for k, c in curves.items()}
-    replays = sorted((run_dir / "replays").glob("*.npz"))
-    loaded = [(p.stem, *trajectory.load(p)) for p in replays]
+    curves = {(f"coef_{k:g}" if by == "coef" else str(k)): c for k, c in curves.items()}
     views = [
         rrb.TimeSeriesView(
-            origin=f"fitness/{str(label).replace(' ', '_')}",
+            origin=f"fitness/{label}",
             name=f"{label}: best (red) and average (blue), mean over {len(c['best'])} runs +- sd",
+            plot_legend=rrb.PlotLegend(visible=False),
         )
         for label, c in curves.items()
     ]
-    main = rrb.Vertical(rrb.Horizontal(*views), rrb.TextDocumentView(origin="champions"))
-    tabs = [main] + [
-        biped_views(name, model.body_name[0], traj.com[0], space=f"replay/{name}")
-        for name, model, traj, _ in loaded
-    ]
-    bp = rrb.Blueprint(rrb.Tabs(*tabs) if len(tabs) > 1 else main, collapse_panels=True)
+    layout = rrb.Vertical(
+        rrb.Horizontal(*views), rrb.TextDocumentView(origin="champions"), row_shares=[3, 2]
+    )
+    bp = rrb.Blueprint(
+        layout, rrb.TimePanel(timeline="generation", state="collapsed"), collapse_panels=True
+    )
     out = run_dir / RECORDING
     with open_rrd(out, bp) as rec:
         for label, c in curves.items():
-            _log_curves(rec, str(label).replace(" ", "_"), c)
+            _log_curves(rec, label, c)
         rec.log(
             "champions",
             rr.TextDocument(_champion_table(run_dir), media_type="text/markdown"),
             static=True,
         )
-        for name, model, traj, meta in loaded:
-            space = f"replay/{name}"
-            log_ground(
-                rec, meta.get("slope_deg", 0.0), ground_range(traj.com), path=f"{space}/ground"
-            )
-            log_biped(rec, model, traj, name, space=space)
     return out
 
 

@@ -252,7 +252,7 @@ def test_cpg_run_writes_the_recording_after_the_data(tmp_path, monkeypatch):
     assert json.loads((tmp_path / "out2" / "manifest.json").read_text())["status"] == "complete"
 
 
-def test_evolution_recording_curves_champions_and_replay_tab(tmp_path):
+def test_evolution_recording_curves_and_champions(tmp_path):
     rd = evolution_run(tmp_path / "e", n_runs=3, n_gen=6)
     path = recorders.record_run(rd.path)
     ents = read_rrd(path)
@@ -264,8 +264,7 @@ def test_evolution_recording_curves_champions_and_replay_tab(tmp_path):
     assert np.shape(column(ents["/fitness/random/runs"], "Scalars:scalars")) == (6, 3)
     table = ents["/champions"][0]["TextDocument:text"][0]
     assert "| adaptive_002 | 102 | 3.020 | 5 |" in table
-    assert "/replay/adaptive_000/adaptive_000/left_thigh" in ents
-    assert "/replay/adaptive_000/ground" in ents
+    assert not any(e.startswith("/world") for e in ents)  # replays are their own files
 
 
 def test_trajectory_round_trips_with_its_model(simple, tmp_path):

@@ -115,11 +115,12 @@ def test_cli_replay_with_a_shorter_episode(evolved, capsys):
     assert out[1] == str(evolved / "replays" / "center_crossing_001-0.1s.rrd")
     _, traj, meta = trajectory.load(evolved / "replays" / "center_crossing_001-0.1s.npz")
     assert meta["changed"] and meta["episode_s"] == 0.1 and traj.n_steps <= 11
-    # The run's recording was rewritten with a tab per saved replay.
-    from rerun.chunk import RrdReader
+    # cpg view DIR opens the run's recording and every saved replay.
+    from runner.commands_see import recordings_of
 
-    paths = {c.entity_path for c in RrdReader(evolved / "recording.rrd").stream().to_chunks()}
-    assert "/replay/center_crossing_001-0.1s/ground" in paths
+    opened = recordings_of(evolved)
+    assert opened[0] == evolved / "recording.rrd"
+    assert evolved / "replays" / "center_crossing_001-0.1s.rrd" in opened
 
 
 # ---------------------------------------------------------------------------
