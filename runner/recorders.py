@@ -23,6 +23,7 @@ lays out its figure:
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from pathlib import Path
 
@@ -271,6 +272,12 @@ def _log_curves(rec, label: str, c: dict) -> None:
     )
 
 
+def _label(by: str, key) -> str:
+    """An entity-path-safe label of a group of runs."""
+    text = f"coef_{key:g}" if by == "coef" else str(key)
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", text)
+
+
 def record_evolution(run_dir: str | Path) -> Path:
     """Fitness curves per strategy (or per ``coef`` in a sweep) from
     ``generations.csv`` and the champions' table. Champion replays are their own
@@ -279,9 +286,10 @@ def record_evolution(run_dir: str | Path) -> Path:
     run_dir = Path(run_dir)
     with open(run_dir / saved.GENERATIONS_CSV, encoding="utf-8") as f:
         header = f.readline().strip().split(",")
-    by = "coef" if "coef" in header else "strategy"  # a coef sweep (Fig. 10) or Table 2
+    # A coef sweep (Fig. 10), another sweep (runner.sweep's "point" labels), or Table 2.
+    by = next((c for c in ("coef", "point") if c in header), "strategy")
     curves = saved.evolution_curves(run_dir, by=by)
-    curves = {(f"coef_{k:g}" if by == "coef" else str(k)): c for k, c in curves.items()}
+    curves = {_label(by, k): c for k, c in curves.items()}
     views = [
         rrb.TimeSeriesView(
             origin=f"fitness/{label}",

@@ -289,3 +289,13 @@ def test_a_coef_sweep_is_recorded_per_coef(tmp_path):
     rd.write_csv("generations.csv", rows)
     ents = read_rrd(recorders.record_run(rd.path))
     assert {"/fitness/coef_0.005/summary", "/fitness/coef_0.1/summary"} <= set(ents)
+
+
+def test_a_sweep_is_recorded_per_point(tmp_path):
+    rd = evolution_run(tmp_path / "e", n_runs=2, n_gen=3, replay=False)
+    rows = saved.rows(rd.path / "generations.csv")
+    for r in rows:
+        r["point"] = "mass_scale=2" if r["strategy"] == "adaptive" else "mass_scale=1"
+    rd.write_csv("generations.csv", rows)
+    ents = read_rrd(recorders.record_run(rd.path))
+    assert {"/fitness/mass_scale_1/summary", "/fitness/mass_scale_2/summary"} <= set(ents)
