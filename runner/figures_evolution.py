@@ -252,14 +252,17 @@ def figures_of(path) -> list[tuple[str, object]]:
     path = Path(path)
     out = []
 
+    with open(path / saved.GENERATIONS_CSV, encoding="utf-8") as f:
+        header = f.readline().strip().split(",")
+    # A sweep's runs (runner.sweep: a "point" column) are compared per point.
+    by = "point" if "point" in header else "strategy"
+
     def draw_fig5(rundir):
-        fig5(rundir, saved.evolution_curves(rundir.path))
+        fig5(rundir, saved.evolution_curves(rundir.path, by=by))
 
     def draw_fig10(rundir):
         fig10(rundir, saved.evolution_curves(rundir.path, by="coef"))
 
-    with open(path / saved.GENERATIONS_CSV, encoding="utf-8") as f:
-        header = f.readline().strip().split(",")
     out.append(("fig10", draw_fig10) if "coef" in header else ("fig5", draw_fig5))
     replays = sorted((path / "replays").glob("*.npz"))
     by_coef = {}
