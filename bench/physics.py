@@ -109,11 +109,11 @@ class Ours:
 
     _kernel = None
 
-    def __init__(self, model, n_envs: int, *, slope_deg: float = 0.0, friction: float):
+    def __init__(self, model, n_envs: int, *, slope_deg: float = 0.0, friction: float, **kw):
         from physics.api import BipedSim
 
         self.model = model
-        self.sim = BipedSim(model, n_envs, dt=DT, slope_deg=slope_deg, friction=friction)
+        self.sim = BipedSim(model, n_envs, dt=DT, slope_deg=slope_deg, friction=friction, **kw)
 
     def reset(self, base_pos, base_quat, joint_q, base_vel=None):
         """Every biped to one pose: base_pos (3,) m, base_quat (4,) wxyz, joint_q rad;
@@ -394,22 +394,28 @@ def _mj_scene(model, slope_deg, friction, qpos, qvel, n_steps, integrator="Euler
     for _ in range(n_steps):
         d.ctrl[:] = 0.0
         mujoco.mj_step(mjm, d)
+        # mj_step leaves the contacts of the state before the step: detect them at the
+        # new state, as ours measures it (mj_forward changes no state variable).
+        mujoco.mj_forward(mjm, d)
         pen.append(_mj_penetration(mujoco, d))
         base.append(d.qpos[:3].copy())
     return np.array(pen), np.array(base)
 
 
-def _ours_scene(model, slope_deg, friction, pose, base_vel, n_steps):
-    ours = Ours(model, 1, slope_deg=slope_deg, friction=friction)
+def _ours_scene(model, slope_deg, friction, pose, base_vel, n_steps, **kw):
+    ours = Ours(model, 1, slope_deg=slope_deg, friction=friction, **kw)
     ours.reset(*pose, base_vel=base_vel)
-    pen, base = [], []
+    pen, base, errno = [], [], []
 
     def probe(_t):
         pen.append(ours.penetration())
         base.append(ours.base_pos()[0].copy())
+        errno.append(int(ours.errors()[0]))
 
     ours.run(np.zeros((1, n_steps, model.n_joints)), probe=probe)
-    return np.array(pen), np.array(base), int(ours.errors()[0])
+    errno = np.array(errno)
+    first_err = int(np.argmax(errno != 0)) if errno.any() else None
+    return np.array(pen), np.array(base), int(errno[-1]), first_err
 
 
 def _scenes(friction: float):
@@ -465,8 +471,17 @@ def worker_contact(args) -> dict:
             pen, base = _mj_scene(model, slope, args.friction, qpos, qvel, n_steps)
             row["mujoco"] = _summary(pen, base, slope)
         if "ours" in engines:
-            pen, base, err = _ours_scene(model, slope, args.friction, pose, vel, n_steps)
-            row["ours"] = dict(_summary(pen, base, slope), errno=err)
+            pen, base, err, at = _ours_scene(model, slope, args.friction, pose, vel, n_steps)
+            row["ours"] = dict(_summary(pen, base, slope), errno=err, error_step=at)
+            if err != 0:
+                # A biped with an error code is frozen: measure again with more room
+                # (the error is reported with the row).
+                pen, base, err2, at2 = _ours_scene(
+                    model, slope, args.friction, pose, vel, n_steps, max_contacts=256
+                )
+                row["ours_256_contacts"] = dict(
+                    _summary(pen, base, slope), errno=err2, error_step=at2
+                )
         out.append(row)
     return {"rows": out}
 
@@ -616,10 +631,17 @@ def report(results: dict) -> str:
             "|---|---|---:|---:|---:|---:|",
         ]
         for row in rows:
-            for e, label in (("ours", "ours"), ("mujoco", "MuJoCo")):
+            engines = (
+                ("ours", "ours"),
+                ("ours_256_contacts", "ours, max_contacts 256"),
+                ("mujoco", "MuJoCo"),
+            )
+            for e, label in engines:
                 c = row.get(e)
                 if c is None:
                     continue
+                if c.get("errno"):
+                    label += f" (errno {c['errno']} from step {c['error_step']})"
                 lines.append(
                     f"| {row['scene']} | {label} | {_fmt(c['max_penetration_mm'], '.2f')} | "
                     f"{_fmt(c['resting_penetration_mm'], '.3f')} | {_fmt(c['creep_mm'], '.3f')} | "
