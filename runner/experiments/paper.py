@@ -42,11 +42,10 @@ REPLAYS = "replays"
 
 
 def run(cfg, rundir, progress) -> dict:
-    evaluators: dict = {}  # one per [physics] table: its kernel is compiled once
     names = sweep.label_names(cfg)
 
     def run_point(point, progress) -> dict:
-        return evolve_and_measure(point, rundir, progress, evaluators, names)
+        return evolve_and_measure(point, rundir, progress, names)
 
     done = sweep.run(cfg, rundir, progress, run_point)
     sweep.merge_generations(cfg, rundir, done)
@@ -57,10 +56,12 @@ def run(cfg, rundir, progress) -> dict:
 # One point.
 
 
-def evolve_and_measure(point, top, progress, evaluators: dict, names: dict) -> dict:
+def evolve_and_measure(point, top, progress, names: dict) -> dict:
     cfg = point.cfg
-    evolution = Evolution(cfg, point.rundir, progress, evaluator=evaluators.get(cfg.physics))
-    evaluators[cfg.physics] = evolution.evaluator
+    # The replay's evaluator (one per [physics] table and process) evolves too, so the
+    # episode kernel is compiled once per body, not once more for the replays.
+    evaluator = replay.make_evaluator(cfg)
+    evolution = Evolution(cfg, point.rundir, progress, evaluator=evaluator)
     evolution.run()
     with progress.phase("champions"):
         champs = [champion_measures(cfg, point.rundir.path, r, evolution.evaluator)
@@ -89,7 +90,7 @@ def evolve_and_measure(point, top, progress, evaluators: dict, names: dict) -> d
 def champion_measures(cfg, run_dir, run_spec, evaluator) -> dict:
     """How one run's champion walks (re-evaluated) and its nodes' rhythm (open loop)."""
     champ = replay.select(run_dir, run_spec.strategy, run_spec.replicate)
-    fitness, result = replay.evaluate(cfg, champ, evaluator)
+    fitness, result = replay.evaluate(cfg, champ, replay.make_evaluator(cfg))
     ended = int(result["ended"][0])
     walker = ended == END_TIME and fitness >= cfg.analysis.walker_distance
     outputs = open_loop_outputs(cfg, champ, evaluator.n_steps)
