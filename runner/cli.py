@@ -23,7 +23,7 @@ from importlib import metadata
 from pathlib import Path
 
 from runner import commands_see as see
-from runner import resume
+from runner import report, resume
 from runner.config import ConfigError
 from runner.experiments import EXPERIMENTS, resolve
 from runner.progress import Progress
@@ -296,6 +296,15 @@ COMMANDS: tuple[Command, ...] = (
         "Unchanged, the replayed fitness equals the recorded one bit for bit.",
         see._args_replay,
         see.cmd_replay,
+    ),
+    Command(
+        "report",
+        "write the reproduction report from saved results",
+        "Write docs/reproduction.md (or -o FILE): for each claim of the paper, its "
+        "statement, ours, the run directory and command that made it, and a verdict, "
+        "from the saved results of the run directories DIR... only.",
+        report._args_report,
+        report.cmd_report,
     ),
 )
 

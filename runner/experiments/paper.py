@@ -185,6 +185,7 @@ def point_row(res: dict) -> list[dict]:
         knee_hz = [c["knee"]["frequency_hz"] for c in champs if c["knee"] and c["knee"]["rhythmic"]]
         best = max(champs, key=lambda c: c["fitness"])
         row = {"point": res["label"], **res["values"], "strategy": strategy, "runs": s["runs"]}
+        row.update({k: res[k] for k in ("biped", "mass_scale", "slope_deg", "coef")})
         row.update(
             best_mean=s["best_mean"],
             best_std=s["best_std"],
