@@ -139,6 +139,7 @@ class Evolution:
         ]
         self.states = [ga.init(self.ga_params[r.strategy], r.seed) for r in self.runs]
         self.generation = 0
+        self.saved_generation = 0
         self.generation_s: list[dict] = []  # timings of this process's generations
 
     # -- state on disk ------------------------------------------------------------------
@@ -157,6 +158,7 @@ class Evolution:
     def save(self) -> None:
         """Atomic checkpoint plus the per-generation CSV (both derived from the state)."""
         self.rundir.write_npz(CHECKPOINT, **self.checkpoint_arrays())
+        self.saved_generation = self.generation
         self.rundir.write_csv(GENERATIONS_CSV, self.history_rows())
 
     def load(self) -> bool:
@@ -169,7 +171,7 @@ class Evolution:
                 raise CheckpointMismatch(
                     f"{path}: written under another config than {self.rundir.path}/config.toml"
                 )
-            self.generation = int(data["generation"])
+            self.generation = self.saved_generation = int(data["generation"])
             self.history = np.array(data["history"])
             for r in self.runs:
                 self.states[r.index] = ga.GAState.from_arrays(data, f"r{r.index}_")
@@ -220,6 +222,7 @@ class Evolution:
         fitness, failed = score(result, cfg.fitness.on_termination)
         n_net_steps = cfg.fitness.warmup_steps + self.evaluator.n_steps
         g = self.generation
+        told = []
         for r in self.runs:
             sl = slice(r.index * pop, (r.index + 1) * pop)
             f, ended = fitness[sl], result["ended"][sl]
@@ -237,7 +240,8 @@ class Evolution:
             )
             state = self.states[r.index]
             self.champions[r.index][g] = state.genomes[order[0]]
-            self.states[r.index] = ga.tell(state, f, self.ga_params[r.strategy])
+            told.append(ga.tell(state, f, self.ga_params[r.strategy]))
+        self.states = told
         self.generation += 1
         return {
             "eval_s": eval_s,
@@ -282,9 +286,11 @@ class Evolution:
                         bipeds_per_s=info["bipeds"] / max(info["eval_s"], 1e-9),
                     )
             except KeyboardInterrupt:
-                self.save()
+                # The checkpoint of the last completed generation is on disk (written
+                # atomically after each one); a generation cut short is redone on resume.
                 self.progress.error(
-                    f"interrupted after generation {self.generation}; checkpoint saved. "
+                    f"interrupted; checkpoint at generation {self.saved_generation} of "
+                    f"{evo.generations} saved in {self.rundir.path / CHECKPOINT}. "
                     f"Resume with: cpg resume {self.rundir.path}"
                 )
                 raise

@@ -5,7 +5,8 @@ checkpoint (the evolution, ``runner.evolution``), ``checkpoint.npz`` written
 atomically after every generation. Resuming loads that config unchanged and runs the
 experiment again in the same directory; the experiment continues from the checkpoint,
 so the results are bit-identical to an uninterrupted run. The manifest of the
-interrupted attempt is kept under ``previous_manifests``.
+interrupted attempts are kept in ``previous_manifests.json`` (and copied into the
+manifest's ``previous_manifests`` when the resumed attempt ends).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 from runner.rundir import CONFIG, MANIFEST, RunDir
 
 CHECKPOINT = "checkpoint.npz"  # keep equal to runner.evolution.CHECKPOINT
+PREVIOUS = "previous_manifests.json"  # the manifests of the interrupted attempts, oldest first
 
 
 def _args_resume(p: argparse.ArgumentParser) -> None:
@@ -35,12 +37,15 @@ def cmd_resume(args: argparse.Namespace) -> int:
         cli._err(f"cpg: {path}: no {CHECKPOINT}; nothing to resume (use cpg run)")
         return cli.EXIT_USAGE
     previous = []
+    if (path / PREVIOUS).is_file():
+        previous = json.loads((path / PREVIOUS).read_text(encoding="utf-8"))
     if (path / MANIFEST).is_file():
         old = json.loads((path / MANIFEST).read_text(encoding="utf-8"))
         if old.get("status") == "complete":
             cli._err(f"cpg: {path}: the run is already complete")
             return cli.EXIT_USAGE
-        previous = old.pop("previous_manifests", []) + [old]
+        old.pop("previous_manifests", None)
+        previous.append(old)
     cfg = cli._load(str(path / CONFIG), [])
     if cfg is None:
         return cli.EXIT_USAGE
@@ -50,6 +55,8 @@ def cmd_resume(args: argparse.Namespace) -> int:
         cli._err(f"cpg: experiment {cfg.experiment.kind!r} is not available: {e}")
         return cli.EXIT_FAILED
     rundir = RunDir(path)
+    # Written before the attempt, so a resume that is killed in turn keeps the chain.
+    rundir.write_json(PREVIOUS, previous)
     status = cli.execute(cfg, rundir, experiment, args.argv, quiet=args.quiet)
     rundir.update_manifest(previous_manifests=previous)
     return status

@@ -10,6 +10,7 @@ the other runs of its experiment, in-process resume, and resume after SIGKILL of
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import signal
 import subprocess
@@ -200,27 +201,35 @@ def _checkpoint_generation(path: Path) -> int:
         return 0
 
 
-def test_sigkill_then_cpg_resume_is_bit_identical(toy, tmp_path):
-    """A real ``cpg run`` (1 thread) killed mid-run, then ``cpg resume``: same bits as an
-    uninterrupted in-process run (2 threads)."""
-    _, ev = toy
-    longer = TOY.replace("generations = 4", "generations = 30").replace("seed = 7", "seed = 8")
-    longer = _one_thread(longer)
-    (tmp_path / "long.toml").write_text(longer)
-    cfg = load_config(tmp_path / "long.toml")
-    out = tmp_path / "killed"
-    proc = _cpg("run", str(tmp_path / "long.toml"), "--out", str(out), "--quiet", cwd=tmp_path)
+def _interrupt_at(proc, out: Path, generation: int, sig) -> int:
+    """Send ``sig`` once the checkpoint reaches ``generation``; the generation it held."""
     deadline = time.monotonic() + 300
-    while _checkpoint_generation(out) < 3 and proc.poll() is None:
+    while _checkpoint_generation(out) < generation and proc.poll() is None:
         assert time.monotonic() < deadline, "no checkpoint in time"
-        time.sleep(0.02)
-    assert proc.poll() is None, "the run finished before it could be killed"
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
-    killed_at = _checkpoint_generation(out)
-    assert 3 <= killed_at < 30
+        time.sleep(0.01)
+    assert proc.poll() is None, "the run finished before it could be interrupted"
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    return _checkpoint_generation(out), proc.returncode, err.decode()
+
+
+def test_ctrl_c_and_sigkill_then_cpg_resume_is_bit_identical(toy, tmp_path):
+    """A real ``cpg run`` (1 thread) interrupted by Ctrl-C, resumed, killed by SIGKILL,
+    resumed again: the same bits as an uninterrupted in-process run (2 threads)."""
+    _, ev = toy
+    longer = TOY.replace("generations = 4", "generations = 40").replace("seed = 7", "seed = 8")
+    (tmp_path / "long.toml").write_text(_one_thread(longer))
+    cfg = load_config(tmp_path / "long.toml")
+    out = tmp_path / "cut"
+    proc = _cpg("run", str(tmp_path / "long.toml"), "--out", str(out), cwd=tmp_path)
+    at, rc, err = _interrupt_at(proc, out, 3, signal.SIGINT)
+    assert rc == 130 and 3 <= at < 40, err
+    assert f"Resume with: cpg resume {out}" in err
+    proc = _cpg("resume", str(out), "--quiet", cwd=tmp_path)
+    at2, rc, err = _interrupt_at(proc, out, at + 5, signal.SIGKILL)
+    assert rc == -signal.SIGKILL and at + 5 <= at2 < 40, err
     resumed = _cpg("resume", str(out), "--quiet", cwd=tmp_path)
-    _, err = resumed.communicate(timeout=200)
+    _, err = resumed.communicate(timeout=300)
     assert resumed.returncode == 0, err.decode()
     reference = Evolution(
         dataclasses.replace(cfg, experiment=dataclasses.replace(cfg.experiment, threads=0)),
@@ -230,10 +239,14 @@ def test_sigkill_then_cpg_resume_is_bit_identical(toy, tmp_path):
     )
     reference.run()
     with np.load(out / CHECKPOINT) as data:
+        assert int(data["generation"]) == 40
         np.testing.assert_array_equal(data["history"], reference.history)
         for r in reference.runs:
+            genomes = reference.states[r.index].genomes
+            np.testing.assert_array_equal(data[f"r{r.index}_genomes"], genomes)
             np.testing.assert_array_equal(
-                data[f"r{r.index}_genomes"], reference.states[r.index].genomes
+                data[f"r{r.index}_champions"], reference.champions[r.index]
             )
     assert (out / "results.json").is_file()
-    assert "previous_manifests" in (out / "manifest.json").read_text()
+    previous = json.loads((out / "manifest.json").read_text())["previous_manifests"]
+    assert [m["status"] for m in previous] == ["interrupted", "running"]  # Ctrl-C, SIGKILL
