@@ -1,0 +1,217 @@
+"""The paper experiments (Figs. 6-10, mass): their files, toy runs through the CLI, the report.
+
+Each experiment file carries three recipes in its header: the full protocol (the file as
+it is), ``# quick`` (minutes) and ``# toy`` (seconds: the test-only chain body). The toy
+recipes run here through ``cpg run`` in process, then ``cpg report`` reads what they
+saved. The report's verdict rules are checked on hand-made results.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+
+from runner import cli, report
+from runner.schema import load_config, sweep_points
+
+ROOT = Path(__file__).resolve().parents[2]
+FILES = {
+    "fig6_flat": "fig6",
+    "fig7_slope": "fig7",
+    "fig8_complete": "fig8",
+    "fig9_coef_activation": "fig9",
+    "fig10_coef_sweep": "fig10",
+    "mass": "mass",
+}
+
+
+def recipe(name: str, which: str) -> list[str]:
+    """The ``--set`` arguments of a file's ``# quick`` or ``# toy`` header line."""
+    text = (ROOT / "experiments" / f"{name}.toml").read_text()
+    line = re.search(rf"^# {which}[^:]*:(.*)$", text, re.M).group(1)
+    args = shlex.split(line)
+    start = args.index("--set") if "--set" in args else len(args)
+    return args[start:]
+
+
+def sets(args: list[str]) -> list[str]:
+    return [a for a in args[1::2]] if args[::2] == ["--set"] * (len(args) // 2) else []
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_files_follow_the_paper_and_their_recipes_validate(name):
+    path = ROOT / "experiments" / f"{name}.toml"
+    cfg = load_config(path)
+    assert cfg.experiment.kind == "paper_evolution" and cfg.analysis.claim == FILES[name]
+    assert cfg.evolution.strategies == ("adaptive",)
+    assert (cfg.evolution.population, cfg.evolution.generations) == (100, 120)
+    points = [p for _, p in sweep_points(cfg)]
+    for which, most in (("quick", 2 * 20 * 5), ("toy", 2 * 6 * 2)):
+        small = load_config(path, sets(recipe(name, which)))
+        e = small.evolution
+        assert e.runs * e.population * e.generations <= most, which
+        assert len(sweep_points(small)) <= len(points)
+    coefs = sorted({p.ctrnn.coef for p in points})
+    bodies = [(p.physics.biped, p.physics.mass_scale) for p in points]
+    expected = {
+        "fig6": (coefs == [0.01] and bodies == [("simple", 1.0)]),
+        "fig7": (coefs == [0.01] and points[0].physics.slope_deg == 8.6),
+        "fig8": (coefs == [0.005] and bodies == [("complete", 1.0)]),
+        "fig9": coefs == [0.005, 0.01, 0.1],
+        "fig10": set(coefs) >= {0.005, 0.01, 0.05, 0.1, 0.2, 0.3} and cfg.evolution.runs == 10,
+        "mass": set(bodies)
+        >= {("simple", m) for m in (1.0, 2.0, 5.0, 10.0)} | {("complete", 1.0), ("complete", 2.0)},
+    }
+    assert expected[FILES[name]]
+
+
+TOY_RUNS = ("fig6_flat", "fig9_coef_activation", "mass")
+
+
+@pytest.fixture(scope="module")
+def toy_runs(tmp_path_factory):
+    """The toy recipes of three files (unswept, a coef sweep, the zipped mass file with
+    its lists overridden) through ``cpg run``, in process. The mass toy keeps one mass:
+    each further body compiles the episode kernel again (a minute or two), which the
+    sweep of a body key does not need to show."""
+    tmp = tmp_path_factory.mktemp("paper")
+    out = {}
+    for name in TOY_RUNS:
+        argv = ["run", str(ROOT / "experiments" / f"{name}.toml"), *recipe(name, "toy")]
+        if name != "fig6_flat":  # the replays' filmstrips are drawn once, for fig6
+            argv += ["--set", "analysis.replay_frames=false"]
+        if name == "mass":
+            argv += ["--set", "physics.mass_scale=[1]"]
+        argv += ["--out", str(tmp / name), "--quiet"]
+        assert cli.main(argv) == cli.EXIT_OK, (tmp / name / "error.log").read_text()
+        out[name] = tmp / name
+    return out
+
+
+def test_toy_unswept_run(toy_runs):
+    d = toy_runs["fig6_flat"]
+    res = json.loads((d / "results.json").read_text())
+    assert res["claim"] == "fig6" and res["sweep"] == {} and len(res["points"]) == 1
+    best = res["points"][0]["best"]
+    assert best["replay"]["bit_identical"] is True
+    assert best["fitness"] == best["fitness_recorded"]
+    assert (d / "replays" / f"{best['key']}.npz").is_file()
+    assert (d / "figures" / f"cycle_{best['key']}.png").is_file()
+    assert best["hip"]["period"] > 0 and best["hip"]["share"] > 0
+
+
+def test_toy_sweep_runs_each_point_in_its_directory(toy_runs):
+    d = toy_runs["fig9_coef_activation"]
+    res = json.loads((d / "results.json").read_text())
+    assert res["sweep"] == {"ctrnn.coef": [0.005, 0.01, 0.1]}
+    assert [p["dir"] for p in res["points"]] == [
+        "points/coef=0.005",
+        "points/coef=0.01",
+        "points/coef=0.1",
+    ]
+    for p in res["points"]:
+        point_cfg = load_config(d / p["dir"] / "config.toml")
+        assert point_cfg.sweep == () and point_cfg.ctrnn.coef == p["coef"]
+        assert (d / p["dir"] / "champions.npz").is_file()
+    with open(d / "generations.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert {r["coef"] for r in rows} == {"0.005", "0.01", "0.1"}
+    assert len({r["run"] for r in rows}) == 3 * 2  # renumbered across the points
+    assert (d / "figures" / "fig10.png").is_file()
+    assert (d / "figures" / "fitness_by_point.png").is_file()
+
+
+def test_toy_mass_points(toy_runs):
+    res = json.loads((toy_runs["mass"] / "results.json").read_text())
+    assert res["sweep"] == {"physics.mass_scale": [1.0]}
+    assert [(r["point"], r["biped"], r["mass_scale"]) for r in res["rows"]] == [
+        ("mass_scale=1", "chain", 1.0)
+    ]
+    assert all(0 <= r["walkers"] <= r["runs"] == 2 for r in res["rows"])
+    toy = load_config(ROOT / "experiments" / "mass.toml", sets(recipe("mass", "toy")))
+    assert [label for label, _ in sweep_points(toy)] == ["mass_scale=1", "mass_scale=10"]
+
+
+def test_report_from_the_toy_runs(toy_runs, tmp_path):
+    out = tmp_path / "reproduction.md"
+    dirs = [str(toy_runs[n]) for n in TOY_RUNS]
+    assert cli.main(["report", *dirs, "-o", str(out)]) == cli.EXIT_OK
+    text = out.read_text()
+    summary = dict(re.findall(r"^\| ([^|]+?) \| (reproduced|partly|not|not run) \|", text, re.M))
+    assert summary["Table 2"] == "not run" and summary["Fig. 10"] == "not run"
+    for claim in ("Fig. 6 (flat)", "Fig. 9", "Mass"):
+        assert summary[claim] != "not run", claim
+    assert f"`{toy_runs['fig9_coef_activation']}`" in text
+    assert "made by `cpg run " in text
+    assert cli.main(["report", str(tmp_path / "nope"), "-o", str(out)]) == cli.EXIT_USAGE
+
+
+# ---------------------------------------------------------------------------
+# Verdict rules on hand-made results.
+
+
+def _run(results: dict, kind: str = "paper_evolution") -> report.Run:
+    return report.Run(Path("runs/x"), kind, results, {"argv": ["cpg", "run", "x.toml"]})
+
+
+def _row(**kw) -> dict:
+    row = dict(best_mean=1.0, best_std=0.1, average_mean=0.5, average_std=0.1, runs=10)
+    row.update(walkers=1, rhythmic=10, hip_hz_mean=1.0, knee_hz_mean=1.0, coef=0.01)
+    row.update(champion_fitness=2.0, champion_ended="time", champion_hip_period=76.0)
+    row.update(kw)
+    return row
+
+
+def _verdict(claim: str, rows: list[dict], **extra) -> str:
+    res = {"claim": claim, "rows": rows, "protocol": {"walker_distance": 1.0}, **extra}
+    return report.findings_of(_run(res))[-1].verdict
+
+
+@pytest.mark.parametrize(
+    "hz, verdict",
+    [((1.0, 1.5, 2.0), "reproduced"), ((1.0, 1.02, 2.0), "partly"), ((2.0, 1.0, 1.0), "not")],
+)
+def test_fig9_rule(hz, verdict):
+    rows = [_row(coef=c, hip_hz_mean=h) for c, h in zip((0.005, 0.01, 0.1), hz, strict=True)]
+    assert _verdict("fig9", rows) == verdict
+
+
+@pytest.mark.parametrize(
+    "average, verdict",
+    [
+        ((1, 1, 3, 3, 3, 1), "reproduced"),
+        ((3, 3, 3, 3, 3, 1), "partly"),
+        ((3, 3, 1, 1, 1, 3), "not"),
+    ],
+)
+def test_fig10_rule(average, verdict):
+    coefs = (0.005, 0.01, 0.05, 0.1, 0.2, 0.3)
+    rows = [_row(coef=c, average_mean=float(a)) for c, a in zip(coefs, average, strict=True)]
+    assert _verdict("fig10", rows) == verdict
+
+
+@pytest.mark.parametrize(
+    "walkers, verdict",
+    [((3, 2, 1, 1, 2, 1, 0), "reproduced"), ((3, 2, 1, 0, 2, 1, 0), "partly"),
+     ((0, 0, 0, 0, 0, 0, 2), "not")],
+)  # fmt: skip
+def test_mass_rule(walkers, verdict):
+    bodies = [("simple", m) for m in (1, 2, 5, 10)] + [("complete", m) for m in (1, 2, 5)]
+    rows = [
+        _row(biped=b, mass_scale=float(m), walkers=w)
+        for (b, m), w in zip(bodies, walkers, strict=True)
+    ]
+    assert _verdict("mass", rows) == verdict
+
+
+@pytest.mark.parametrize(
+    "period, verdict", [(80.0, "reproduced"), (110.0, "partly"), (20.0, "not")]
+)
+def test_fig8_period_rule(period, verdict):
+    best = {"hip": {"period": period, "cycle_period": period, "rhythmic": True}}
+    assert _verdict("fig8", [_row()], points=[{"best": best}]) == verdict
