@@ -57,12 +57,13 @@ class Workload:
     Attributes: freq Hz, phase rad, amp rad/s, each (n_envs, n_joints) float64.
     """
 
-    def __init__(self, model, n_envs: int, seed: int = 0):
+    def __init__(self, model, n_envs: int, seed: int = 0, amp_scale: float = 1.0):
         rng = np.random.Generator(np.random.PCG64(seed))
         shape = (n_envs, model.n_joints)
         self.freq = rng.uniform(0.5, 2.0, shape)
         self.phase = rng.uniform(0.0, 2.0 * np.pi, shape)
-        self.amp = np.pi * self.freq * (model.joint_limit_hi - model.joint_limit_lo)[None, :]
+        span = (model.joint_limit_hi - model.joint_limit_lo)[None, :]
+        self.amp = amp_scale * np.pi * self.freq * span
 
     def targets(self, n_steps: int, t0: int = 0) -> np.ndarray:
         """(n_envs, n_steps, n_joints) rad/s, float64, C order (MuJoCo's controls)."""
@@ -255,7 +256,7 @@ def worker_throughput(args) -> dict:
         mj = MuJoCo(model, threads=args.threads, friction=args.friction, integrator=args.integrator)
     rows = []
     for n_envs in args.sizes:
-        work = Workload(model, n_envs, seed=args.seed)
+        work = Workload(model, n_envs, seed=args.seed, amp_scale=args.amp_scale)
         targets = (
             work.targets(args.steps) if ("mujoco" in engines or "ours-host" in engines) else None
         )
@@ -294,10 +295,7 @@ def worker_throughput(args) -> dict:
             row[f"{e}_steps_per_s"] = biped_steps / best[e]
         row["loadavg_1min"] = os.getloadavg()[0]
         if ours is not None:
-            ours.reset(*model.standing_pose())
-            ours.run_episode(work, args.steps)
-            row["ours_errors"] = int((ours.errors() != 0).sum())
-            row["ours_fallen"] = float((ours.base_pos()[:, 2] < FALLEN_Z).mean())
+            row.update(_ours_health(ours, model, work, args.steps))
             del ours
         rows.append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
@@ -306,11 +304,37 @@ def worker_throughput(args) -> dict:
     return {"rows": rows}
 
 
+def _ours_health(ours, model, work, n_steps: int, chunk: int = 10) -> dict:
+    """Replays the episode in chunks to see which bipeds stopped with an error code.
+
+    Our solver freezes a biped whose state blows up (errno != 0) and skips it from then
+    on, so a biped-step after its error costs almost nothing: the throughput only
+    compares like with like when live_fraction (biped-steps before any error, over all
+    biped-steps) is near 1.
+    """
+    ours.reset(*model.standing_pose())
+    n_envs = work.freq.shape[0]
+    first = np.full(n_envs, n_steps)
+    for t0 in range(0, n_steps, chunk):
+        ours.run_episode(work, min(chunk, n_steps - t0), t0=t0)
+        err = ours.errors()
+        first[(err != 0) & (first == n_steps)] = t0
+    err = ours.errors()
+    codes, counts = np.unique(err[err != 0], return_counts=True)
+    return {
+        "ours_errors": int((err != 0).sum()),
+        "ours_errno_counts": {int(c): int(k) for c, k in zip(codes, counts, strict=True)},
+        "ours_first_error_step_median": float(np.median(first[err != 0])) if codes.size else None,
+        "ours_live_fraction": float(first.sum() / (n_envs * n_steps)),
+        "ours_fallen": float((ours.base_pos()[:, 2] < FALLEN_Z).mean()),
+    }
+
+
 def worker_workload_check(args) -> dict:
     """How the workload plays out on MuJoCo (final base heights), for the report."""
     model = build_model("simple")
     mj = MuJoCo(model, threads=1, friction=args.friction, integrator=args.integrator)
-    targets = Workload(model, 100, seed=args.seed).targets(args.steps)
+    targets = Workload(model, 100, seed=args.seed, amp_scale=args.amp_scale).targets(args.steps)
     state = mj.run(mj.initial_state(100), targets, keep_state=True)
     z = mj.qpos_of(state)[:, :, 2]
     return {
@@ -361,11 +385,15 @@ def worker_rss(args) -> dict:
         out["after_init_gib"] = _vm_hwm_gib()
         ours = Ours(model, n_envs, friction=args.friction)
         ours.reset(*model.standing_pose())
-        ours.run_episode(Workload(model, n_envs, seed=args.seed), args.steps)
+        ours.run_episode(
+            Workload(model, n_envs, seed=args.seed, amp_scale=args.amp_scale), args.steps
+        )
     else:
         mj = MuJoCo(model, threads=args.threads, friction=args.friction)
         out["after_init_gib"] = _vm_hwm_gib()
-        targets = Workload(model, n_envs, seed=args.seed).targets(args.steps)
+        targets = Workload(model, n_envs, seed=args.seed, amp_scale=args.amp_scale).targets(
+            args.steps
+        )
         out["controls_gib"] = targets.nbytes / 2**30
         mj.run(mj.initial_state(n_envs), targets)
     out["peak_gib"] = _vm_hwm_gib()
@@ -508,6 +536,7 @@ def _worker_cmd(name: str, args, **over) -> list[str]:
         friction=args.friction,
         engines=args.engines,
         integrator=args.integrator,
+        amp_scale=args.amp_scale,
     )
     opts.update(over)
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", name]
@@ -570,8 +599,11 @@ def report(results: dict) -> str:
     """The results as Markdown (the tables of bench/RESULTS.md)."""
     host = "ours-host_steps_per_s"
     has_host = any(host in r for r in results["throughput"])
-    head = "| N | threads | ours (biped-steps/s) | MuJoCo (biped-steps/s) | ours / MuJoCo |"
-    rule = "|---:|---:|---:|---:|---:|"
+    head = (
+        "| N | threads | ours (biped-steps/s) | MuJoCo (biped-steps/s) | ours / MuJoCo "
+        "| ours x live fraction |"
+    )
+    rule = "|---:|---:|---:|---:|---:|---:|"
     if has_host:
         head += " ours, host loop | host / MuJoCo |"
         rule += "---:|---:|"
@@ -580,6 +612,8 @@ def report(results: dict) -> str:
         o, m = row.get("ours_steps_per_s"), row.get("mujoco_steps_per_s")
         cells = [str(row["n_envs"]), str(row["threads"]), _fmt(o), _fmt(m)]
         cells.append(_fmt(o / m if o and m else None, ".2f"))
+        live = row.get("ours_live_fraction")
+        cells.append(_fmt(o * live if o and live is not None else None))
         if has_host:
             h = row.get(host)
             cells += [_fmt(h), _fmt(h / m if h and m else None, ".2f")]
@@ -587,12 +621,22 @@ def report(results: dict) -> str:
         lines.append("| " + " | ".join(cells) + " |")
     if results["throughput"]:
         r0 = results["throughput"][0]
-        errs = [r.get("ours_errors") for r in results["throughput"] if "ours_errors" in r]
-        fallen = [r.get("ours_fallen") for r in results["throughput"] if "ours_fallen" in r]
         lines.append("")
         lines.append(f"{r0['steps']} steps per episode; best of the repeats.")
-        if errs:
-            lines.append(f"ours: bipeds with an error code: {errs}; fraction fallen: {fallen}")
+        health = [r for r in results["throughput"] if "ours_errors" in r]
+        if health:
+            lines += [
+                "",
+                "| N | threads | ours: bipeds with errno != 0 | errno counts | median first "
+                "error step | live fraction of biped-steps | fallen |",
+                "|---:|---:|---:|---|---:|---:|---:|",
+            ]
+            for r in health:
+                lines.append(
+                    f"| {r['n_envs']} | {r['threads']} | {r['ours_errors']} | "
+                    f"{r['ours_errno_counts']} | {_fmt(r['ours_first_error_step_median'])} | "
+                    f"{r['ours_live_fraction']:.3f} | {r['ours_fallen']:.2f} |"
+                )
     if "check" in results:
         lines.append(f"MuJoCo workload check (N = 100): {json.dumps(results['check'])}")
     lines.append("")
@@ -660,6 +704,7 @@ def main(argv=None) -> int:
     p.add_argument("--threads", type=str, default=None, help="comma-separated thread counts")
     p.add_argument("--reps", type=int, default=None, help="repeats per measurement (best kept)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--amp-scale", type=float, default=1.0, help="scales the target velocities")
     p.add_argument("--friction", type=float, default=None, help="default: our solver's")
     p.add_argument("--engines", type=str, default="ours,mujoco")
     p.add_argument("--integrator", type=str, default="Euler", help="MuJoCo's: Euler|implicitfast")
