@@ -33,7 +33,8 @@ def cmd_resume(args: argparse.Namespace) -> int:
     if not (path / CONFIG).is_file():
         cli._err(f"cpg: {path}: no {CONFIG}; not a run directory")
         return cli.EXIT_USAGE
-    if not (path / CHECKPOINT).is_file():
+    # A sweep checkpoints each point in points/<label>/ (runner.sweep).
+    if not (path / CHECKPOINT).is_file() and not any(path.glob(f"points/*/{CHECKPOINT}")):
         cli._err(f"cpg: {path}: no {CHECKPOINT}; nothing to resume (use cpg run)")
         return cli.EXIT_USAGE
     previous = []

@@ -12,6 +12,7 @@ import csv
 import json
 import re
 import shlex
+import shutil
 from pathlib import Path
 
 import pytest
@@ -149,6 +150,21 @@ def test_report_from_the_toy_runs(toy_runs, tmp_path):
     assert f"`{toy_runs['fig9_coef_activation']}`" in text
     assert "made by `cpg run " in text
     assert cli.main(["report", str(tmp_path / "nope"), "-o", str(out)]) == cli.EXIT_USAGE
+
+
+def test_resume_runs_only_the_points_not_done(toy_runs, tmp_path):
+    d = tmp_path / "sweep"
+    shutil.copytree(toy_runs["fig9_coef_activation"], d)
+    before = json.loads((d / "results.json").read_text())
+    manifest = json.loads((d / "manifest.json").read_text())
+    (d / "manifest.json").write_text(json.dumps({**manifest, "status": "interrupted"}))
+    (d / "results.json").unlink()
+    (d / "points" / "coef=0.1" / "results.json").unlink()
+    done_earlier = (d / "points" / "coef=0.005" / "results.json").stat().st_mtime_ns
+    assert cli.main(["resume", str(d), "--quiet"]) == cli.EXIT_OK
+    assert (d / "points" / "coef=0.005" / "results.json").stat().st_mtime_ns == done_earlier
+    assert json.loads((d / "results.json").read_text())["points"] == before["points"]
+    assert cli.main(["resume", str(d), "--quiet"]) == cli.EXIT_USAGE  # complete now
 
 
 # ---------------------------------------------------------------------------
