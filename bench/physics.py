@@ -739,10 +739,11 @@ def main(argv=None) -> int:
         with tempfile.TemporaryDirectory(prefix="bench-ti-cache-") as cache:
             results["cold"] = _startup(args, cache)
             results["warm"] = _startup(args, cache)
-    if "rss" in only:
-        n = max(args.sizes)
-        for e in args.engines.split(","):
-            results[f"rss_{e}"] = _run_worker("rss", args, threads=2, engines=e, sizes=str(n))
+    n = str(max(args.sizes))
+    if "rss" in only and "ours" in args.engines:
+        results["rss_ours"] = _run_worker("rss", args, threads=2, engines="ours", sizes=n)
+    if "rss-mujoco" in only:  # a whole N = 10,000 rollout again: not in the default set
+        results["rss_mujoco"] = _run_worker("rss", args, threads=2, engines="mujoco", sizes=n)
     if "contact" in only:
         results["contact"] = _run_worker("contact", args)
     print(report(results))
