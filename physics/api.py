@@ -134,7 +134,7 @@ class StateFields:
     Inputs: joint_target_vel rad/s and joint_max_torque N m, [i_e, i_j].
     Outputs: joint_torque [i_e, i_j] N m (motor torque of the last step); n_contacts,
         contact_cand, contact_pos (m), contact_dist (m, < 0 penetrating) [i_e, i_c].
-    Warm start: motor_mode [i_e, i_j] (active set), limit_lambda [i_e, i_j, 2],
+    Warm start: motor_mode [i_e, i_j] (active set), motor_lambda, limit_lambda [i_e, i_j, 2],
         cand_lambda [i_e, i_cand, 3] (N s).
     Scratch (per step): xpos, xrot, xcom, xinert, twist_w/v, acc_w/v, frc_n/f, ci_m/h/rot
         [i_e, i_b]; dof_a, dof_u [i_e, i_dof]; row_* [i_e, i_row].
@@ -144,7 +144,7 @@ class StateFields:
         n, nb, nd = n_envs, mf.n_bodies, max(mf.n_dofs, 1)
         nj = max(mf.n_joints, 1)
         self.n_envs, self.max_contacts = n_envs, max_contacts
-        self.max_rows = 3 * max_contacts + 2 * mf.n_joints
+        self.max_rows = 3 * max_contacts + 3 * mf.n_joints
         v3 = lambda *s: ti.Vector.field(3, F, s)  # noqa: E731
         m3 = lambda *s: ti.Matrix.field(3, 3, F, s)  # noqa: E731
         self.base_pos = v3(n)
@@ -152,10 +152,12 @@ class StateFields:
         self.joint_q = ti.field(F, (n, nj))
         self.qvel = ti.field(F, (n, nd))
         self.errno = ti.field(ti.i32, n)
+        self.pgs_count = ti.field(ti.i32, n)
         self.joint_target_vel = ti.field(F, (n, nj))
         self.joint_max_torque = ti.field(F, (n, nj))
         self.joint_torque = ti.field(F, (n, nj))
         self.limit_lambda = ti.field(F, (n, nj, 2))
+        self.motor_lambda = ti.field(F, (n, nj))
         self.cand_lambda = ti.field(F, (n, max(mf.n_cand, 1), 3))
         self.xpos, self.xrot, self.xcom, self.xinert = v3(n, nb), m3(n, nb), v3(n, nb), m3(n, nb)
         self.twist_w, self.twist_v, self.acc_w, self.acc_v = (v3(n, nb) for _ in range(4))
@@ -167,6 +169,7 @@ class StateFields:
         self.contact_cand = ti.field(ti.i32, (n, mc))
         self.contact_pos = v3(n, mc)
         self.contact_dist = ti.field(F, (n, mc))
+        self.contact_key = ti.field(F, (n, mc))
         self.row_jac = ti.field(F, (n, mr, nd))
         self.row_w = ti.field(F, (n, mr, nd))
         self.mass = ti.field(F, (n, nd, nd))
@@ -250,11 +253,13 @@ def kernel_clear(state: ti.template()):
         for k in range(state.qvel.shape[1]):
             state.qvel[i_e, k] = 0.0
         state.errno[i_e] = 0
+        state.pgs_count[i_e] = 0
         state.n_contacts[i_e] = 0
         for i_j in range(state.joint_q.shape[1]):
             state.joint_target_vel[i_e, i_j] = 0.0
             state.joint_torque[i_e, i_j] = 0.0
             state.motor_mode[i_e, i_j] = 0
+            state.motor_lambda[i_e, i_j] = 0.0
             state.limit_lambda[i_e, i_j, 0] = 0.0
             state.limit_lambda[i_e, i_j, 1] = 0.0
         for i_k in range(state.cand_lambda.shape[1]):

@@ -17,6 +17,7 @@ sinking one step deep into it).
 import numpy as np
 import taichi as ti
 
+from physics.kinematics import F
 from physics.model import BipedModel, geom_sample_points
 
 CONTACT_MARGIN = 2e-3  # m: contacts this close are kept as (speculative) rows
@@ -76,7 +77,8 @@ def func_contacts(model: ti.template(), state: ti.template(), params: ti.templat
     state.n_contacts[i_e], and for i_c < n_contacts: contact_cand (candidate index),
     contact_pos (world point on the body surface, m), contact_dist (separation, m,
     negative when penetrating). Zeroes the warm-start impulses of inactive candidates.
-    Sets state.errno[i_e] = ERR_CONTACT_OVERFLOW when more than max_contacts are active.
+    When more than max_contacts are active the ones with the largest min(dist, dist_next)
+    are dropped; losing a penetrating one sets state.errno[i_e] = ERR_CONTACT_OVERFLOW.
     """
     normal = params.plane_normal[None]
     dt = params.dt[None]
@@ -91,14 +93,33 @@ def func_contacts(model: ti.template(), state: ti.template(), params: ti.templat
         p_surf = p - radius * normal
         vel = state.twist_v[i_e, i_b] + state.twist_w[i_e, i_b].cross(p_surf)
         dist_next = dist + dt * normal.dot(vel) + dt * dt * g_n
-        if ti.min(dist, dist_next) < CONTACT_MARGIN:
+        key = ti.min(dist, dist_next)
+        if key < CONTACT_MARGIN:
+            slot = -1
             if n_c < state.max_contacts:
-                state.contact_cand[i_e, n_c] = i_k
-                state.contact_pos[i_e, n_c] = p_surf
-                state.contact_dist[i_e, n_c] = dist
+                slot = n_c
                 n_c += 1
             else:
-                state.errno[i_e] = ERR_CONTACT_OVERFLOW
+                # Full: evict the contact least likely to touch, if this one is likelier.
+                worst = ti.cast(-1e30, F)
+                w_slot = 0
+                for i_c in range(state.max_contacts):
+                    if state.contact_key[i_e, i_c] > worst:
+                        worst = state.contact_key[i_e, i_c]
+                        w_slot = i_c
+                if worst > key:
+                    slot = w_slot
+                    if state.contact_dist[i_e, slot] < 0.0:
+                        state.errno[i_e] = ERR_CONTACT_OVERFLOW  # a penetrating one is lost
+                    for k in ti.static(range(3)):
+                        state.cand_lambda[i_e, state.contact_cand[i_e, slot], k] = 0.0
+                elif dist < 0.0:
+                    state.errno[i_e] = ERR_CONTACT_OVERFLOW
+            if slot >= 0:
+                state.contact_cand[i_e, slot] = i_k
+                state.contact_pos[i_e, slot] = p_surf
+                state.contact_dist[i_e, slot] = dist
+                state.contact_key[i_e, slot] = key
         else:
             for k in ti.static(range(3)):
                 state.cand_lambda[i_e, i_k, k] = 0.0

@@ -23,18 +23,28 @@ import taichi as ti
 from physics.dynamics import func_cholesky, func_cholesky_solve
 from physics.kinematics import F
 
-ROW_LIMIT_LO, ROW_LIMIT_HI, ROW_NORMAL, ROW_FRICTION = 1, 2, 3, 4
-DIRECT_EPS = 1e-9  # relative compliance of the rows taken as equalities
+ROW_MOTOR, ROW_LIMIT_LO, ROW_LIMIT_HI, ROW_NORMAL, ROW_FRICTION = 0, 1, 2, 3, 4
+DIRECT_EPS = 1e-8  # relative compliance of the rows taken as equalities
 DIRECT_TOL_IMPULSE = 1e-10  # N s: a row impulse below -this fails the check
 DIRECT_TOL_VEL = 1e-7  # m/s: an inactive row violated by more fails the check
-DIRECT_ROUNDS = 4  # active-set rounds before falling back to PGS
+DIRECT_ROUNDS = 8  # active-set rounds before falling back to PGS
+ACT_EQUAL, ACT_AT_LO, ACT_AT_HI = 1, 2, 3  # row_act states (0: inactive)
 
 
 @ti.func
 def func_guess_active(state: ti.template(), i_e, n_rows):
-    """Initial guess from the warm-start impulses: unilateral rows with lambda > 0."""
+    """Initial guess from the warm-start impulses: unilateral rows with lambda > 0;
+    motor rows always (as equalities, checked against their bounds)."""
     for r in range(n_rows):
-        state.row_act[i_e, r] = ti.cast(state.row_lam[i_e, r] > 0.0, ti.i32)
+        lam = state.row_lam[i_e, r]
+        act = ti.cast(lam > 0.0, ti.i32)
+        if state.row_kind[i_e, r] == ROW_MOTOR:
+            act = ACT_EQUAL
+            if lam >= state.row_hi[i_e, r]:
+                act = ACT_AT_HI
+            elif lam <= state.row_lo[i_e, r]:
+                act = ACT_AT_LO
+        state.row_act[i_e, r] = act
 
 
 @ti.func
@@ -63,7 +73,16 @@ def func_equality_solve(model: ti.template(), state: ti.template(), i_e, n_rows)
         state.tmp[i_e, 0, a] = rhs
     n_active = 0
     for r in range(n_rows):
-        if func_row_active(state, i_e, r) == 1:
+        act = state.row_act[i_e, r]
+        if act == ACT_AT_LO or act == ACT_AT_HI:
+            # A saturated motor row is a known impulse: it only loads the right side.
+            lam_fixed = state.row_lo[i_e, r]
+            if act == ACT_AT_HI:
+                lam_fixed = state.row_hi[i_e, r]
+            for a in range(nf):
+                state.tmp[i_e, 0, a] += lam_fixed * state.row_jac[i_e, r, state.free_idx[i_e, a]]
+            n_active += 1
+        elif func_row_active(state, i_e, r) == 1:
             n_active += 1
             w = state.row_invd[i_e, r] / DIRECT_EPS
             jb = state.row_b[i_e, r]
@@ -117,16 +136,35 @@ def func_direct_solve(
                 jv += state.row_jac[i_e, r, k] * v[k]
             gap = state.row_b[i_e, r] - jv  # > 0: the row is violated
             lam = ti.cast(0.0, F)
-            if func_row_active(state, i_e, r) == 1:
+            act = state.row_act[i_e, r]
+            lo, hi = state.row_lo[i_e, r], state.row_hi[i_e, r]
+            if act == ACT_AT_LO:
+                lam = lo
+            elif act == ACT_AT_HI:
+                lam = hi
+            elif func_row_active(state, i_e, r) == 1:
                 lam = gap * state.row_invd[i_e, r] / DIRECT_EPS
             state.row_lam_new[i_e, r] = lam
-            if state.row_kind[i_e, r] < ROW_FRICTION:
-                if state.row_act[i_e, r] == 1 and lam < -DIRECT_TOL_IMPULSE:
-                    state.row_act[i_e, r] = 0
-                    changed = 1
-                elif state.row_act[i_e, r] == 0 and gap > DIRECT_TOL_VEL:
-                    state.row_act[i_e, r] = 1
-                    changed = 1
+            new_act = act
+            if state.row_kind[i_e, r] == ROW_MOTOR:
+                # Box row: equality inside its bounds, a fixed impulse at a bound until
+                # the joint would pass its target rate.
+                if act == ACT_EQUAL and lam > hi:
+                    new_act = ACT_AT_HI
+                elif act == ACT_EQUAL and lam < lo:
+                    new_act = ACT_AT_LO
+                elif act == ACT_AT_HI and gap < -DIRECT_TOL_VEL:
+                    new_act = ACT_EQUAL
+                elif act == ACT_AT_LO and gap > DIRECT_TOL_VEL:
+                    new_act = ACT_EQUAL
+            elif state.row_kind[i_e, r] < ROW_FRICTION:
+                if act == 1 and lam < -DIRECT_TOL_IMPULSE:
+                    new_act = 0
+                elif act == 0 and gap > DIRECT_TOL_VEL:
+                    new_act = 1
+            if new_act != act:
+                state.row_act[i_e, r] = new_act
+                changed = 1
         cone_ok = True
         for r in range(n_rows):
             lam = state.row_lam_new[i_e, r]

@@ -27,7 +27,14 @@ from the previous step (contacts by candidate point, motors and limits by joint)
 import taichi as ti
 
 from physics.contacts import func_contacts
-from physics.direct import ROW_FRICTION, ROW_LIMIT_HI, ROW_LIMIT_LO, ROW_NORMAL, func_direct_solve
+from physics.direct import (
+    ROW_FRICTION,
+    ROW_LIMIT_HI,
+    ROW_LIMIT_LO,
+    ROW_MOTOR,
+    ROW_NORMAL,
+    func_direct_solve,
+)
 from physics.dynamics import func_bias_forces, func_cholesky, func_cholesky_solve, func_mass_matrix
 from physics.kinematics import (
     F,
@@ -44,8 +51,9 @@ ERR_NAN = 1
 ERR_VEL_BOUND = 2
 ERR_POS_BOUND = 3
 
-MODE_HOLD, MODE_SAT_LO, MODE_SAT_HI, MODE_OFF = 0, 1, 2, 3  # motor active set
+MODE_HOLD, MODE_SAT, MODE_OFF = 0, 1, 3  # motor active set
 MOTOR_ROUNDS = 4  # active-set rounds per step (modes persist, so usually one)
+MOTOR_RELEASE = 1e-3  # a saturated motor holds again once |lambda| < (1 - this) bound
 
 
 @ti.func
@@ -152,8 +160,8 @@ def func_masked_system(model: ti.template(), state: ti.template(), params: ti.te
     """Hold the unsaturated motors exactly and find the velocity that leaves the rest free.
 
     Held DoFs P (MODE_HOLD) take their target rate; the free DoFs F (the base and the
-    saturated or switched-off joints) follow from
-        M_FF dv_F = -dt C_F + (saturated motor impulses)_F - M_FP dv_P.
+    saturated or switched-off joints; a saturated motor is a bounded row) follow from
+        M_FF dv_F = -dt C_F - M_FP dv_P.
     Writes state.dof_free, free_idx / n_free, the factor of M_FF (state.chol) and
     state.vstart = qvel + dv (the PGS start).
     """
@@ -167,14 +175,9 @@ def func_masked_system(model: ti.template(), state: ti.template(), params: ti.te
         imp = ti.cast(0.0, F)
         if k >= nbd:
             i_j = k - nbd
-            mode = state.motor_mode[i_e, i_j]
-            if mode == MODE_HOLD:
+            if state.motor_mode[i_e, i_j] == MODE_HOLD:
                 free = 0
                 dv = state.mot_target[i_e, i_j] - state.qvel[i_e, k]
-            elif mode == MODE_SAT_LO:
-                imp = state.mot_lo[i_e, i_j]
-            elif mode == MODE_SAT_HI:
-                imp = state.mot_hi[i_e, i_j]
         state.dof_free[i_e, k] = ti.cast(free, F)
         state.dof_dv[i_e, k] = dv
         state.dof_imp[i_e, k] = imp
@@ -215,7 +218,8 @@ def func_finish_free_row(model: ti.template(), state: ti.template(), i_e, r, cfm
 
 @ti.func
 def func_build_rows(model: ti.template(), state: ti.template(), params: ti.template(), i_e):
-    """Rows for the limits of joints not held by their motor, and for the contacts.
+    """Rows for saturated motors (|lambda| <= max_torque dt, target rate), the limits of
+    joints not held by their motor, and the contacts.
 
     Needs func_masked_system. Returns the row count.
     """
@@ -224,6 +228,14 @@ def func_build_rows(model: ti.template(), state: ti.template(), params: ti.templ
     beta, slop = params.beta[None], params.slop[None]
     cfm = params.cfm[None]
     r = 0
+    for i_j in range(model.n_joints):
+        if state.motor_mode[i_e, i_j] == MODE_SAT:
+            func_unit_row(model, state, i_e, r, nbd + i_j, 1.0)
+            state.row_b[i_e, r] = state.mot_target[i_e, i_j]
+            state.row_lo[i_e, r] = state.mot_lo[i_e, i_j]
+            state.row_hi[i_e, r] = state.mot_hi[i_e, i_j]
+            lam0 = state.motor_lambda[i_e, i_j]
+            r = func_finish_free_row(model, state, i_e, r, cfm, ROW_MOTOR, i_j, lam0)
     for i_j in range(model.n_joints):
         if state.motor_mode[i_e, i_j] != MODE_HOLD:
             q = state.joint_q[i_e, i_j]
@@ -307,45 +319,34 @@ def func_pgs(model: ti.template(), state: ti.template(), params: ti.template(), 
 def func_update_motor_modes(
     model: ti.template(), state: ti.template(), params: ti.template(), i_e, n_rows, v
 ):
-    """Active-set update of the motors after a solve; returns 1 if any mode changed.
+    """Active-set update of the held motors after a solve; returns 1 if any changed.
 
-    A held motor whose impulse left its bounds saturates (a constant torque at the
-    bound); a saturated motor whose joint would now pass its target is held again.
-    Also writes state.joint_torque (N m, the motor's share of the impulse / dt).
+    A held motor whose impulse (row d of M (v - qvel) + dt C - J^T lambda) leaves its
+    bounds becomes a bounded row (MODE_SAT) and the step is solved again. (A saturated
+    motor returns to MODE_HOLD after the step when its row ends inside its bounds.)
+    Writes state.joint_torque (N m) for the held motors.
     """
     nd = ti.static(model.n_dofs)
     nbd = ti.static(model.n_base_dofs)
+    dt = params.dt[None]
     changed = 0
     for i_j in range(model.n_joints):
-        d = nbd + i_j
-        mode = state.motor_mode[i_e, i_j]
-        lo, hi = state.mot_lo[i_e, i_j], state.mot_hi[i_e, i_j]
-        bound = state.joint_max_torque[i_e, i_j] * state.dt_cache[i_e]
-        imp = ti.cast(0.0, F)
-        if mode == MODE_HOLD:
-            # Motor impulse = row d of M (v - v_free) minus what the rows put there.
-            imp = params.dt[None] * state.bias[i_e, 0, d]
+        if state.motor_mode[i_e, i_j] == MODE_HOLD:
+            d = nbd + i_j
+            imp = dt * state.bias[i_e, 0, d]
             for k in ti.static(range(nd)):
                 imp += state.mass[i_e, d, k] * (v[k] - state.qvel[i_e, k])
             for r in range(n_rows):
                 imp -= state.row_jac[i_e, r, d] * state.row_lam[i_e, r]
-            if imp > hi:
-                state.motor_mode[i_e, i_j] = MODE_SAT_HI
+            lo, hi = state.mot_lo[i_e, i_j], state.mot_hi[i_e, i_j]
+            if imp > hi or imp < lo:
+                state.motor_mode[i_e, i_j] = MODE_SAT
+                state.motor_lambda[i_e, i_j] = ti.min(ti.max(imp, lo), hi)
                 changed = 1
-            elif imp < lo:
-                state.motor_mode[i_e, i_j] = MODE_SAT_LO
-                changed = 1
-        elif mode == MODE_SAT_HI:
-            imp = hi
-            if v[d] > state.mot_target[i_e, i_j]:
-                state.motor_mode[i_e, i_j] = MODE_HOLD
-                changed = 1
-        elif mode == MODE_SAT_LO:
-            imp = lo
-            if v[d] < state.mot_target[i_e, i_j]:
-                state.motor_mode[i_e, i_j] = MODE_HOLD
-                changed = 1
-        state.joint_torque[i_e, i_j] = ti.min(ti.max(imp, -bound), bound) / state.dt_cache[i_e]
+            bound = state.joint_max_torque[i_e, i_j] * dt
+            state.joint_torque[i_e, i_j] = ti.min(ti.max(imp, -bound), bound) / dt
+        elif state.motor_mode[i_e, i_j] == MODE_OFF:
+            state.joint_torque[i_e, i_j] = 0.0
     return changed
 
 
@@ -369,6 +370,7 @@ def func_solve_constraints(model: ti.template(), state: ti.template(), params: t
         ok, v_direct = func_direct_solve(model, state, params, i_e, n_rows)
         v = v_direct
         if not ok:
+            state.pgs_count[i_e] += 1
             v = func_pgs(model, state, params, i_e, n_rows)
         changed = func_update_motor_modes(model, state, params, i_e, n_rows, v)
         if changed == 0 or i_round == MOTOR_ROUNDS - 1:
@@ -377,7 +379,14 @@ def func_solve_constraints(model: ti.template(), state: ti.template(), params: t
         kind = state.row_kind[i_e, r]
         slot = state.row_slot[i_e, r]
         lam = state.row_lam[i_e, r]
-        if kind == ROW_LIMIT_LO or kind == ROW_LIMIT_HI:
+        if kind == ROW_MOTOR:
+            state.motor_lambda[i_e, slot] = lam
+            bound = state.joint_max_torque[i_e, slot] * params.dt[None]
+            state.joint_torque[i_e, slot] = ti.min(ti.max(lam, -bound), bound) / params.dt[None]
+            tol = MOTOR_RELEASE * bound
+            if state.row_lo[i_e, r] + tol < lam and lam < state.row_hi[i_e, r] - tol:
+                state.motor_mode[i_e, slot] = MODE_HOLD
+        elif kind == ROW_LIMIT_LO or kind == ROW_LIMIT_HI:
             state.limit_lambda[i_e, slot, kind - ROW_LIMIT_LO] = lam
         else:
             state.cand_lambda[i_e, slot, kind - ROW_NORMAL] = lam
@@ -426,7 +435,6 @@ def func_step(model: ti.template(), state: ti.template(), params: ti.template(),
     Inputs per biped: state.joint_target_vel[i_e, :] (rad/s) and joint_max_torque
     (N m). Call this from any kernel whose outermost loop runs over i_e.
     """
-    nd = ti.static(model.n_dofs)
     if state.errno[i_e] == 0:
         func_forward_kinematics(model, state, i_e)
         func_body_twists(model, state, i_e)
