@@ -131,6 +131,7 @@ def census(run: Run) -> list[Finding]:
         rows.append(
             f"N = {s['n_neurons']}, τ ∈ {s['tau_range']}: random {f['random']:.3f}, "
             f"center-crossing {f['center_crossing']:.3f}, adaptive {f['adaptive']:.3f}"
+            + (f" (literal Eq. 3: {f['adaptive_literal']:.3f})" if "adaptive_literal" in f else "")
         )
         ok_cc &= f["center_crossing"] > 5 * max(f["random"], 1e-9)
         ok_ad &= f["adaptive"] >= 0.9

@@ -231,3 +231,34 @@ def test_mass_rule(walkers, verdict):
 def test_fig8_period_rule(period, verdict):
     best = {"hip": {"period": period, "cycle_period": period, "rhythmic": True}}
     assert _verdict("fig8", [_row()], points=[{"best": best}]) == verdict
+
+
+def _table2(tmp_path, best: dict, p: float) -> report.Run:
+    strategies = {
+        s: {"runs": 5, "best_mean": b, "best_std": 0.5, "average_mean": b / 2,
+            "average_std": 0.2, "oscillating_first": 1.0 if s == "adaptive" else 0.3}
+        for s, b in best.items()
+    }  # fmt: skip
+    paper = {s: {"best": (1.0, 0.1), "average": (0.5, 0.1)} for s in best}
+    tests = [{"a": "random", "b": "adaptive", "measure": "best", "p": p}]
+    (tmp_path / "tables").mkdir(exist_ok=True)
+    rows = ["generation,random_best,center_crossing_best,adaptive_best"]
+    rows += [f"{g},{0.1 * g},{0.2 * g},{0.3 * g}" for g in range(8)]
+    (tmp_path / "tables" / "fig5.csv").write_text("\n".join(rows) + "\n")
+    res = {"strategies": strategies, "paper": paper, "tests": tests}
+    return report.Run(tmp_path, "table2_strategies", res, {})
+
+
+@pytest.mark.parametrize(
+    "best, p, verdict",
+    [
+        ({"random": 1.0, "center_crossing": 2.0, "adaptive": 3.0}, 0.01, "reproduced"),
+        ({"random": 1.0, "center_crossing": 2.0, "adaptive": 3.0}, 0.2, "partly"),
+        ({"random": 3.0, "center_crossing": 2.0, "adaptive": 1.0}, 0.01, "not"),
+    ],
+)
+def test_table2_and_fig5_rules(tmp_path, best, p, verdict):
+    found = {f.claim: f for f in report.findings_of(_table2(tmp_path, best, p))}
+    assert found["Table 2"].verdict == verdict
+    assert found["Fig. 5"].verdict == "reproduced"  # adaptive ahead at every quarter
+    assert found["All adaptive individuals rhythmic (Sect. 7.1)"].verdict == "reproduced"
