@@ -84,6 +84,7 @@ class ModelFields:
         rot = np.array([quat_to_mat(q) for q in model.body_quat])
         self.body_rot = _field_from(ti.Matrix.field(3, 3, F, nb), rot)
         self.joint_axis = _field_from(ti.Vector.field(3, F, nj), _pad(model.joint_axis, nj))
+        self.joint_armature = _field_from(ti.field(F, nj), _pad(model.joint_armature, nj))
         self.joint_limit_lo = _field_from(ti.field(F, nj), _pad(model.joint_limit_lo, nj))
         self.joint_limit_hi = _field_from(ti.field(F, nj), _pad(model.joint_limit_hi, nj))
         self.dof_mask = _field_from(ti.field(F, mask.shape), mask)
@@ -310,6 +311,23 @@ class BipedSim:
         self.reset()
 
     # -- set ------------------------------------------------------------------------
+
+    def configure(self, *, dt=None, slope_deg=None, friction=None, gravity=None, n_iter=None):
+        """Change scalars without recompiling (they are 0-d fields); then call reset()."""
+        p = self.params
+        if dt is not None:
+            p.dt[None] = dt
+        if slope_deg is not None:
+            self.slope_deg = slope_deg
+            s = np.deg2rad(slope_deg)
+            p.plane_normal[None] = (-np.sin(s), 0.0, np.cos(s))
+            p.plane_tangent1[None] = (np.cos(s), 0.0, np.sin(s))
+        if friction is not None:
+            p.mu[None] = friction
+        if gravity is not None:
+            p.gravity[None] = (0.0, 0.0, gravity)
+        if n_iter is not None:
+            p.n_iter[None] = n_iter
 
     def reset(self, base_pos=None, base_quat=None, joint_q=None, qvel=None):
         """Set the pose of every biped (default: the standing pose on this slope).

@@ -68,6 +68,10 @@ def func_mass_matrix(model: ti.template(), state: ti.template(), i_e):
                 val = state.dof_a[i_e, j].dot(n) + state.dof_u[i_e, j].dot(f)
             state.mass[i_e, i, j] = val
             state.mass[i_e, j, i] = val
+        if i >= ti.static(model.n_base_dofs):
+            # Rotor inertia (MuJoCo's armature) of the hinge's motor: keeps the 30 g feet
+            # from making the free-joint system stiff when a motor saturates.
+            state.mass[i_e, i, i] += model.joint_armature[i - ti.static(model.n_base_dofs)]
 
 
 @ti.func

@@ -63,6 +63,8 @@ class BipedModel:
         joint_axis: (n_joints, 3) unit hinge axis in the child body frame (through its origin).
         joint_limit_lo, joint_limit_hi: (n_joints,) rad.
         joint_max_torque: (n_joints,) N m, the motor's torque bound (ODE's FMax).
+        joint_armature: (n_joints,) kg m^2, rotor inertia added to the hinge's diagonal of
+            the mass matrix (MuJoCo's armature; ODE has none, the default is small).
         geom_body: (n_geoms,) int.
         geom_type: (n_geoms,) str, one of GEOM_TYPES.
         geom_pos: (n_geoms, 3) m, body frame.
@@ -89,6 +91,7 @@ class BipedModel:
     joint_limit_lo: np.ndarray
     joint_limit_hi: np.ndarray
     joint_max_torque: np.ndarray
+    joint_armature: np.ndarray
     geom_body: np.ndarray
     geom_type: tuple
     geom_pos: np.ndarray
@@ -288,8 +291,8 @@ def geom_sample_points(gtype: str, pos, quat, size, n_rim: int = 8):
 
 
 class _Builder:
-    def __init__(self, density: float, mass_scale: float):
-        self.density, self.mass_scale = density, mass_scale
+    def __init__(self, density: float, mass_scale: float, armature: float = 0.0):
+        self.density, self.mass_scale, self.armature = density, mass_scale, armature
         self.bodies: list[dict] = []
         self.joints: list[dict] = []
         self.geoms: list[dict] = []
@@ -349,6 +352,7 @@ class _Builder:
             joint_limit_lo=np.array([j["lo"] for j in self.joints], float),
             joint_limit_hi=np.array([j["hi"] for j in self.joints], float),
             joint_max_torque=np.array([j["fmax"] for j in self.joints], float),
+            joint_armature=np.array([j.get("armature", self.armature) for j in self.joints], float),
             geom_body=np.array([g["body"] for g in self.geoms], dtype=np.int32),
             geom_type=tuple(g["type"] for g in self.geoms),
             geom_pos=np.array([g["pos"] for g in self.geoms]),
@@ -442,6 +446,7 @@ def build_model(
     arm_radius: float = 0.05,
     ninth_joint: str = "neck",
     motor_max_torque: float = 50.0,
+    joint_armature: float = 0.01,
     foot_arc_deg: float = 6.0,
     leg_spacing: float = 0.2,
     box_size=(0.1, 0.1, 0.1),
@@ -462,6 +467,8 @@ def build_model(
             14 kg trunk; we read it as a typo for the legs' 0.05 m.
         ninth_joint: "neck" (a nodding head hinge) - the only reading implemented.
         motor_max_torque: N m, every motor's torque bound (ODE's dParamFMax).
+        joint_armature: kg m^2, rotor inertia of every actuated hinge (0 for the test
+            kinds "pendulum" and "chain", whose hinges are passive).
         foot_arc_deg: degrees between consecutive sole segments (0 = flat sole).
         leg_spacing: m, lateral distance between the two hip joints (the hip cylinder's
             length for the simple biped).
@@ -477,9 +484,12 @@ def build_model(
         arm_radius=arm_radius,
         ninth_joint=ninth_joint,
         motor_max_torque=motor_max_torque,
+        joint_armature=joint_armature,
         foot_arc_deg=foot_arc_deg,
     )
-    bld = _Builder(density, mass_scale)
+    if kind in ("pendulum", "chain"):
+        joint_armature = 0.0
+    bld = _Builder(density, mass_scale, joint_armature)
     fmax = float(motor_max_torque)
     half_w = leg_spacing / 2
     if kind == "simple":

@@ -367,8 +367,12 @@ def func_solve_constraints(model: ti.template(), state: ti.template(), params: t
     for i_round in range(MOTOR_ROUNDS):
         func_masked_system(model, state, params, i_e)
         n_rows = func_build_rows(model, state, params, i_e)
-        ok, v_direct = func_direct_solve(model, state, params, i_e, n_rows)
-        v = v_direct
+        ok = False
+        if state.n_free[i_e] <= ti.static(model.n_base_dofs):
+            # Only while every motor holds: the free system is then the base alone and
+            # stays well conditioned under the stiff equality weights (physics/direct.py).
+            ok, v_direct = func_direct_solve(model, state, params, i_e, n_rows)
+            v = v_direct
         if not ok:
             state.pgs_count[i_e] += 1
             v = func_pgs(model, state, params, i_e, n_rows)
