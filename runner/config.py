@@ -21,14 +21,10 @@ Extending: a new section is a new dataclass and one field on the root; a new
 field type is one branch in ``_Walker.convert`` (and ``_toml_value`` for
 ``dump_toml``).
 
-Sweeps (``runner.config_sweep``): a root dataclass with a ``sweep`` field that
-``__init__`` does not take accepts a list where a single value is expected (a list
-of lists for a tuple field); every element is checked like that value, the field
-keeps the first one and ``root.sweep`` records ``((dotted key, values), ...)``.
-Each point of the sweep is then built again, so that cross-field checks see its
-values (their errors end ``(sweep point LABEL)``). The root's optional classmethod
-``sweep_refusal(raw)`` says why a config takes no sweep (every list is then an error),
-``check_sweep()`` checks the sweep itself and ``sweep_groups()`` names zipped keys.
+Sweeps (``runner.config_sweep``, which documents them): a root dataclass with a
+``sweep`` field that ``__init__`` does not take accepts a list where one value is
+expected; ``_Walker.convert_sweep`` checks each element, ``_resolve_sweep`` records
+``root.sweep`` and checks every point.
 """
 
 from __future__ import annotations
@@ -52,17 +48,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = [
-    "ConfigError",
-    "Locator",
-    "Meta",
-    "Source",
-    "dump_toml",
-    "field_meta",
-    "load",
-    "meta",
-    "sweep_points",
-]
+__all__ = ["ConfigError", "Locator", "Meta", "Source", "dump_toml", "field_meta", "load", "meta"]
 
 
 class ConfigError(Exception):
@@ -271,7 +257,7 @@ class _Walker:
     def convert(self, value: Any, tp: Any, path: str, m: Meta) -> Any:
         if dataclasses.is_dataclass(tp):
             return self.build(tp, value, path)
-        if self.sweeps and _is_sweep(value, tp):
+        if self.sweeps and config_sweep.is_sweep(value, tp):
             return self.convert_sweep(value, tp, path, m)
         if typing.get_origin(tp) is tuple:
             return self.convert_tuple(value, tp, path, m)
@@ -353,30 +339,6 @@ class _Walker:
                 got = _toml_value(value)
                 return self.error(path, f"must be {op} {_fmt_bound(bound)}, got {got}")
         return value
-
-
-def _is_scalar_type(tp: Any) -> bool:
-    return tp in (int, float, bool, str) or typing.get_origin(tp) is Literal
-
-
-def _is_sweep(value: Any, tp: Any) -> bool:
-    """A list where one scalar is expected, or a list holding lists where one tuple of
-    scalars is expected (a plain list is the tuple's own value)."""
-    if not isinstance(value, list):
-        return False
-    if _is_scalar_type(tp):
-        return True
-    args = typing.get_args(tp)
-    return (
-        typing.get_origin(tp) is tuple
-        and bool(args)
-        and _is_scalar_type(args[0])
-        and any(isinstance(v, list) for v in value)
-    )
-
-
-def _takes_sweeps(cls: type) -> bool:
-    return any(f.name == "sweep" and not f.init for f in dataclasses.fields(cls))
 
 
 def _is_table(tp: Any) -> bool:
@@ -517,7 +479,7 @@ def read_toml(path: str | Path) -> tuple[dict, str]:
 def build(cls: type, raw: dict, source: Source) -> Any:
     """Convert ``raw`` into ``cls``; raises ConfigError with every error line."""
     refuse = getattr(cls, "sweep_refusal", None)
-    walker = _Walker(_takes_sweeps(cls), refuse(raw) if callable(refuse) else None)
+    walker = _Walker(config_sweep.takes_sweeps(cls), refuse(raw) if callable(refuse) else None)
     obj = walker.build(cls, raw, "")
     if not walker.errors and walker.sweeps:
         obj = _resolve_sweep(cls, obj, raw, walker)
@@ -539,11 +501,6 @@ def _resolve_sweep(cls: type, obj: Any, raw: dict, walker: _Walker) -> Any:
     for key, message in config_sweep.check(obj, _deepcopy(raw), point_errors):
         walker.error(key, message)
     return obj
-
-
-def sweep_points(obj: Any) -> list[tuple[str, Any]]:
-    """(label, concrete config) per point of ``obj.sweep`` (``runner.config_sweep``)."""
-    return config_sweep.points(obj)
 
 
 def load(
@@ -581,7 +538,7 @@ def dump_toml(obj: Any, header: str = "") -> str:
     ``load`` of the result gives back an equal object.
     """
     lines = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
-    sweep = dict(getattr(obj, "sweep", ()) or ()) if _takes_sweeps(type(obj)) else {}
+    sweep = dict(getattr(obj, "sweep", ()) or ()) if config_sweep.takes_sweeps(type(obj)) else {}
     _dump_table(obj, "", lines, array=False, sweep=sweep)
     return "\n".join(lines).strip("\n") + "\n"
 

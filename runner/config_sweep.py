@@ -27,11 +27,36 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import re
+import typing
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, Literal
 
 _PIECE_RE = re.compile(r"^([A-Za-z0-9_-]+)((?:\[\d+\])*)$")
 _UNSAFE_RE = re.compile(r"[^A-Za-z0-9._=,+\[\]-]")
+
+
+def _is_scalar_type(tp: Any) -> bool:
+    return tp in (int, float, bool, str) or typing.get_origin(tp) is Literal
+
+
+def is_sweep(value: Any, tp: Any) -> bool:
+    """A list where one scalar is expected, or a list holding lists where one tuple of
+    scalars is expected (a plain list is the tuple's own value)."""
+    if not isinstance(value, list):
+        return False
+    if _is_scalar_type(tp):
+        return True
+    args = typing.get_args(tp)
+    return (
+        typing.get_origin(tp) is tuple
+        and bool(args)
+        and _is_scalar_type(args[0])
+        and any(isinstance(v, list) for v in value)
+    )
+
+
+def takes_sweeps(cls: type) -> bool:
+    return any(f.name == "sweep" and not f.init for f in dataclasses.fields(cls))
 
 
 def path_parts(dotted: str) -> list[str | int]:

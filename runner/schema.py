@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Literal
 
 from runner import config as _config
+from runner import config_sweep
 from runner.config import meta
 from runner.experiments import EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS
 
@@ -494,7 +495,7 @@ def _toml(values: tuple) -> str:
 def sweep_points(cfg: Config) -> list[tuple[str, Config]]:
     """(label, concrete config) per point of ``cfg.sweep`` (``runner.config_sweep``);
     ``[("", cfg)]`` when nothing is swept."""
-    return _config.sweep_points(cfg)
+    return config_sweep.points(cfg)
 
 
 def steps(duration: float, dt: float) -> int:
