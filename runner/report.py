@@ -19,6 +19,7 @@ import argparse
 import csv
 import json
 import shlex
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -490,6 +491,11 @@ def _section(f: Finding, command: str) -> str:
 def write(dirs: list[str | Path], out: str | Path = DEFAULT_OUT) -> Path:
     """Build the report of run directories ``dirs`` into ``out`` (atomically)."""
     runs = [load_run(d) for d in dirs]
+    for run in runs:
+        if not findings_of(run):
+            claim = run.results.get("claim", "") if isinstance(run.results, dict) else ""
+            print(f"cpg report: {run.path}: no claim of the paper in it (kind {run.kind!r}"
+                  + (f", claim {claim!r}" if claim else "") + ")", file=sys.stderr)  # fmt: skip
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
@@ -506,8 +512,6 @@ def _args_report(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    import sys
-
     try:
         out = write(args.dirs, args.out)
     except saved.MissingData as e:
