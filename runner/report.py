@@ -283,9 +283,12 @@ def fig8(run: Run) -> list[Finding]:
         f"{_f(period, 1)} iterations (hip activations' spectral peak); cycle detection "
         f"{_f(cycle, 1)}; the body's hip angle {_f(body, 1)}"
     )
-    err = abs(period - 76) / 76 if isinstance(period, (int, float)) else float("inf")
-    verdict = REPRODUCED if err <= 0.25 else PARTLY if err <= 0.5 else NOT
-    reason = "" if verdict == REPRODUCED else f"{err:.0%} from 76 (the GA tunes the period)"
+    if isinstance(period, (int, float)):
+        err = abs(period - 76) / 76
+        verdict = REPRODUCED if err <= 0.25 else PARTLY if err <= 0.5 else NOT
+        reason = "" if verdict == REPRODUCED else f"{err:.0%} from 76 (the GA tunes the period)"
+    else:
+        verdict, reason = NOT, "the champion's hip nodes have no measurable period"
     out.append(Finding("Fig. 8: gait cycle", "76 network iterations per gait cycle (both legs)",
                        ours, verdict, reason, run))  # fmt: skip
     return out
@@ -312,6 +315,8 @@ def fig9(run: Run) -> list[Finding]:
         PARTLY: "the highest coef is the fastest, but the frequency does not rise at every step",
         NOT: "the frequency does not rise with coef",
     }[verdict]
+    if not all(ok):
+        reason = "no rhythmic champion at some coef"
     paper = "the hip and knee activations' frequency rises with coef (0.005, 0.01, 0.1)"
     ours += f" (mean over rhythmic champions; rising: each > {RISE:g} x the previous)"
     return [Finding("Fig. 9", paper, ours, verdict, reason, run)]
