@@ -226,7 +226,7 @@ def test_mass_rule(walkers, verdict):
 
 
 @pytest.mark.parametrize(
-    "period, verdict", [(80.0, "reproduced"), (110.0, "partly"), (20.0, "not")]
+    "period, verdict", [(80.0, "reproduced"), (110.0, "partly"), (20.0, "not"), (None, "not")]
 )
 def test_fig8_period_rule(period, verdict):
     best = {"hip": {"period": period, "cycle_period": period, "rhythmic": True}}
