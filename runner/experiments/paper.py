@@ -90,7 +90,7 @@ def evolve_and_measure(point, top, progress, names: dict) -> dict:
 def champion_measures(cfg, run_dir, run_spec, evaluator) -> dict:
     """How one run's champion walks (re-evaluated) and its nodes' rhythm (open loop)."""
     champ = replay.select(run_dir, run_spec.strategy, run_spec.replicate)
-    fitness, result = replay.evaluate(cfg, champ, replay.make_evaluator(cfg))
+    fitness, result = replay.evaluate(cfg, champ, evaluator)
     ended = int(result["ended"][0])
     walker = ended == END_TIME and fitness >= cfg.analysis.walker_distance
     outputs = open_loop_outputs(cfg, champ, evaluator.n_steps)
