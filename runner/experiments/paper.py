@@ -208,6 +208,8 @@ def point_row(res: dict) -> list[dict]:
 
 
 def _fmt(v, digits=3) -> str:
+    if v is None:  # NaN, as read back from a saved results.json
+        return "n/a"
     if isinstance(v, float):
         return "n/a" if not np.isfinite(v) else f"{v:.{digits}f}"
     return str(v)
