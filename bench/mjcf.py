@@ -3,7 +3,9 @@
 The MJCF copies the model exactly where the two engines can agree: the kinematic tree
 (body frames at the joints, ``body_pos``/``body_quat``), the inertials (explicit
 ``<inertial>`` with the model's mass, com and full inertia tensor, never derived from
-geoms), hinge axes and limits, and the collision geoms. The ground is a plane through
+geoms), hinge axes, limits and armature (``joint_armature``, the rotor inertia our
+solver adds to the hinge's diagonal of the mass matrix, as MuJoCo's ``armature`` does),
+and the collision geoms. The ground is a plane through
 the world origin tilted about y by ``slope_deg`` (rising along +x, as in
 ``BipedModel.standing_pose``); gravity stays -z.
 
@@ -71,6 +73,11 @@ def _geom_xml(model, g: int) -> str:
     )
 
 
+def _joint_armature(model) -> np.ndarray:
+    """(n_joints,) kg m^2 rotor inertia; models from before physics had it have none."""
+    return np.asarray(getattr(model, "joint_armature", np.zeros(model.n_joints)), float)
+
+
 def _is_limited(model, j: int) -> bool:
     lo, hi = model.joint_limit_lo[j], model.joint_limit_hi[j]
     return max(abs(lo), abs(hi)) < _UNLIMITED_RAD
@@ -135,9 +142,11 @@ def mjcf_string(
                 rng = f' limited="true" range="{_f([lo, hi])}"'
             else:
                 rng = ' limited="false"'
+            arm = _joint_armature(model)[j]
+            arm_s = f' armature="{_f(arm)}"' if arm > 0 else ""
             lines.append(
                 f'{pad}  <joint name="{model.joint_name[j]}" type="hinge" pos="0 0 0" '
-                f'axis="{_f(model.joint_axis[j])}"{rng}/>'
+                f'axis="{_f(model.joint_axis[j])}"{rng}{arm_s}/>'
             )
         lines.append(
             f'{pad}  <inertial pos="{_f(model.body_com[b])}" mass="{_f(model.body_mass[b])}" '

@@ -43,6 +43,7 @@ SLOPE_DEG = 8.6  # the paper's slope (Fig. 7)
 SIZES = (1, 100, 1000, 10000)
 QUICK_SIZES = (1, 100, 1000)
 THREADS = (1, 2)
+BIG_N = 10_000  # from this N on, episodes have --steps-big steps (time budget)
 FALLEN_Z = 0.6  # m: a base (hip) below this has fallen (it stands at 1.02 m)
 MIN_TIME_S = 0.5  # repeat a measurement until it lasts this long (small N)
 TARGETS = {"speedup": 2.0, "cold_compile_s": 30.0, "warm_start_s": 3.0, "rss_gib": 2.0}
@@ -256,12 +257,11 @@ def worker_throughput(args) -> dict:
         mj = MuJoCo(model, threads=args.threads, friction=args.friction, integrator=args.integrator)
     rows = []
     for n_envs in args.sizes:
+        n_steps = args.steps if n_envs < BIG_N else args.steps_big
         work = Workload(model, n_envs, seed=args.seed, amp_scale=args.amp_scale)
-        targets = (
-            work.targets(args.steps) if ("mujoco" in engines or "ours-host" in engines) else None
-        )
-        biped_steps = n_envs * args.steps
-        big = biped_steps >= 4_000_000
+        targets = work.targets(n_steps) if ("mujoco" in engines or "ours-host" in engines) else None
+        biped_steps = n_envs * n_steps
+        big = n_envs >= BIG_N
         reps, min_time = (1, 0.0) if big else (args.reps, MIN_TIME_S)
         runs = {}
         if mj is not None:
@@ -277,9 +277,9 @@ def worker_throughput(args) -> dict:
             if "ours-host" in engines:
                 ours.run(targets[:, :2])
 
-            def run_ours(ours=ours, pose=pose, work=work):
+            def run_ours(ours=ours, pose=pose, work=work, n_steps=n_steps):
                 ours.reset(*pose)
-                ours.run_episode(work, args.steps)
+                ours.run_episode(work, n_steps)
 
             def run_host(ours=ours, pose=pose, targets=targets):
                 ours.reset(*pose)
@@ -290,12 +290,12 @@ def worker_throughput(args) -> dict:
         for _ in range(reps):
             for e in engines:  # alternate, so both see the same load
                 best[e] = min(best[e], _timed(runs[e], min_time))
-        row = dict(n_envs=n_envs, threads=args.threads, steps=args.steps, reps=reps)
+        row = dict(n_envs=n_envs, threads=args.threads, steps=n_steps, reps=reps)
         for e in engines:
             row[f"{e}_steps_per_s"] = biped_steps / best[e]
         row["loadavg_1min"] = os.getloadavg()[0]
         if ours is not None:
-            row.update(_ours_health(ours, model, work, args.steps))
+            row.update(_ours_health(ours, model, work, n_steps))
             del ours
         rows.append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
@@ -379,21 +379,18 @@ def worker_rss(args) -> dict:
     """Peak RSS of a process that runs the workload at N = args.sizes[0]."""
     n_envs = args.sizes[0]
     model = build_model("simple")
-    out = {"n_envs": n_envs, "steps": args.steps}
+    n_steps = args.steps if n_envs < BIG_N else args.steps_big
+    out = {"n_envs": n_envs, "steps": n_steps}
     if args.engines == "ours":
         init_taichi(args.threads)
         out["after_init_gib"] = _vm_hwm_gib()
         ours = Ours(model, n_envs, friction=args.friction)
         ours.reset(*model.standing_pose())
-        ours.run_episode(
-            Workload(model, n_envs, seed=args.seed, amp_scale=args.amp_scale), args.steps
-        )
+        ours.run_episode(Workload(model, n_envs, seed=args.seed, amp_scale=args.amp_scale), n_steps)
     else:
         mj = MuJoCo(model, threads=args.threads, friction=args.friction)
         out["after_init_gib"] = _vm_hwm_gib()
-        targets = Workload(model, n_envs, seed=args.seed, amp_scale=args.amp_scale).targets(
-            args.steps
-        )
+        targets = Workload(model, n_envs, seed=args.seed, amp_scale=args.amp_scale).targets(n_steps)
         out["controls_gib"] = targets.nbytes / 2**30
         mj.run(mj.initial_state(n_envs), targets)
     out["peak_gib"] = _vm_hwm_gib()
@@ -531,6 +528,7 @@ def _worker_cmd(name: str, args, **over) -> list[str]:
         threads=args.threads_list[0],
         sizes=",".join(map(str, args.sizes)),
         steps=args.steps,
+        steps_big=args.steps_big,
         reps=args.reps,
         seed=args.seed,
         friction=args.friction,
@@ -600,17 +598,17 @@ def report(results: dict) -> str:
     host = "ours-host_steps_per_s"
     has_host = any(host in r for r in results["throughput"])
     head = (
-        "| N | threads | ours (biped-steps/s) | MuJoCo (biped-steps/s) | ours / MuJoCo "
+        "| N | threads | steps | ours (biped-steps/s) | MuJoCo (biped-steps/s) | ours / MuJoCo "
         "| ours x live fraction |"
     )
-    rule = "|---:|---:|---:|---:|---:|---:|"
+    rule = "|---:|---:|---:|---:|---:|---:|---:|"
     if has_host:
         head += " ours, host loop | host / MuJoCo |"
         rule += "---:|---:|"
     lines = [head + " load (1 min) |", rule + "---:|"]
     for row in results["throughput"]:
         o, m = row.get("ours_steps_per_s"), row.get("mujoco_steps_per_s")
-        cells = [str(row["n_envs"]), str(row["threads"]), _fmt(o), _fmt(m)]
+        cells = [str(row["n_envs"]), str(row["threads"]), str(row["steps"]), _fmt(o), _fmt(m)]
         cells.append(_fmt(o / m if o and m else None, ".2f"))
         live = row.get("ours_live_fraction")
         cells.append(_fmt(o * live if o and live is not None else None))
@@ -620,9 +618,8 @@ def report(results: dict) -> str:
         cells.append(_fmt(row.get("loadavg_1min"), ".1f"))
         lines.append("| " + " | ".join(cells) + " |")
     if results["throughput"]:
-        r0 = results["throughput"][0]
         lines.append("")
-        lines.append(f"{r0['steps']} steps per episode; best of the repeats.")
+        lines.append("Best of the repeats (one repeat at N >= 10,000).")
         health = [r for r in results["throughput"] if "ours_errors" in r]
         if health:
             lines += [
@@ -700,6 +697,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="N up to 1000, 200 steps, 2 repeats")
     p.add_argument("--steps", type=int, default=None, help="steps per episode (default 800)")
+    p.add_argument("--steps-big", type=int, default=None, help=f"steps per episode at N >= {BIG_N}")
     p.add_argument("--sizes", type=str, default=None, help="comma-separated N")
     p.add_argument("--threads", type=str, default=None, help="comma-separated thread counts")
     p.add_argument("--reps", type=int, default=None, help="repeats per measurement (best kept)")
@@ -714,6 +712,7 @@ def main(argv=None) -> int:
     p.add_argument("--cache-dir", type=str, default=None, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     args.steps = args.steps or (200 if args.quick else 800)
+    args.steps_big = args.steps_big or args.steps
     args.reps = args.reps or (2 if args.quick else 3)
     sizes = args.sizes or ",".join(map(str, QUICK_SIZES if args.quick else SIZES))
     args.sizes = [int(s) for s in sizes.split(",")]

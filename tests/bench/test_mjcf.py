@@ -38,6 +38,8 @@ def test_mjcf_matches_model(kind, integrator):
             )
         else:  # only the test models' free hinges (+-1e3 rad) are written unlimited
             assert model.joint_limit_hi[j] >= 100.0
+    arm = getattr(model, "joint_armature", np.zeros(model.n_joints))
+    np.testing.assert_allclose(mj.dof_armature[model.n_base_dofs :], arm, rtol=_TOL_TEXT)
     motor = model.joint_max_torque > 0  # the test models' free hinges have no motor
     assert mj.nu == int(motor.sum())
     np.testing.assert_allclose(mj.actuator_forcerange[:, 1], model.joint_max_torque[motor])
