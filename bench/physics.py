@@ -341,6 +341,8 @@ def worker_workload_check(args) -> dict:
         "mujoco_fallen": float((z[:, -1] < FALLEN_Z).mean()),
         "mujoco_min_base_z": float(z.min()),
         "mujoco_nonfinite": int((~np.isfinite(state)).any(axis=(1, 2)).sum()),
+        # MuJoCo resets an unstable simulation (its time restarts): count those episodes.
+        "mujoco_resets": int((np.diff(state[:, :, 0], axis=1) < 0).any(axis=1).sum()),
     }
 
 
