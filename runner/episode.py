@@ -7,10 +7,11 @@ One thread owns one biped (``i_e``) for its whole episode:
    control of the biped joints");
 2. then up to ``n_steps`` times: ``ctrnn.kernels.func_step`` (one network step per
    physics step) -> joint commands (``func_joint_command``, one neuron per joint, neuron
-   order = joint order) -> ``physics.solver.func_step`` -> fitness update: the centre of
-   mass (COM) height along the ground normal is checked against [height_lo, height_hi]
-   times its initial value and, while inside, the forward displacement of the COM along
-   the ground's walking direction is recorded.
+   order = joint order) -> ``physics.solver.func_step`` -> fitness update: the height
+   along the ground normal of the centre of mass (COM; or, ``fitness.height_of =
+   "base"``, of the base body's own COM) is checked against [height_lo, height_hi] times
+   its initial value and, while inside, the forward displacement of the COM along the
+   ground's walking direction is recorded.
 
 The loop ends at the first pose outside the height band or at a physics error code, so
 a fallen biped's thread finishes early. Nothing leaves the kernel but, per biped, the
@@ -36,6 +37,10 @@ from physics.solver import func_step as physics_step
 MAPPING_VELOCITY = 0
 MAPPING_SERVO = 1
 MAPPING_CODES = {"velocity": MAPPING_VELOCITY, "servo": MAPPING_SERVO}
+
+HEIGHT_COM = 0  # the height band applies to the whole body's centre of mass
+HEIGHT_BASE = 1  # ... to the centre of mass of the base body (hip or trunk)
+HEIGHT_CODES = {"com": HEIGHT_COM, "base": HEIGHT_BASE}
 
 END_TIME = 0  # ran the whole episode
 END_LOW = 1  # COM fell below height_lo * h0
@@ -78,6 +83,15 @@ def func_com(model: ti.template(), state: ti.template(), i_e):
 
 
 @ti.func
+def func_height_point(state: ti.template(), i_e, com, height_ref):
+    """The point whose height the band checks: the COM, or the base body's own COM."""
+    point = com
+    if height_ref == HEIGHT_BASE:
+        point = state.xcom[i_e, 0]
+    return point
+
+
+@ti.func
 def func_joint_command(model: ti.template(), state: ti.template(), i_e, out, mapping, vmax, gain):
     """Target joint rates (rad/s) from neuron outputs ``out`` (ti.Vector(n), in (0, 1)).
 
@@ -115,6 +129,7 @@ def kernel_episode(
     gain: ti.f64,
     height_lo: ti.f64,
     height_hi: ti.f64,
+    height_ref: ti.i32,
 ):
     """Evaluate bipeds 0 .. n_envs-1 (see the module docstring); results in ``ep``."""
     for i_e in range(n_envs):
@@ -130,7 +145,7 @@ def kernel_episode(
         forward = params.plane_tangent1[None]
         func_forward_kinematics(model, state, i_e)
         com0 = func_com(model, state, i_e)
-        h0 = com0.dot(normal)
+        h0 = func_height_point(state, i_e, com0, height_ref).dot(normal)
         x0 = com0.dot(forward)
         distance = ti.cast(0.0, ti.f64)
         ended = END_TIME
@@ -149,7 +164,7 @@ def kernel_episode(
             else:
                 func_forward_kinematics(model, state, i_e)
                 com = func_com(model, state, i_e)
-                h = com.dot(normal)
+                h = func_height_point(state, i_e, com, height_ref).dot(normal)
                 if h < height_lo * h0:
                     ended = END_LOW
                 elif h > height_hi * h0:
@@ -291,6 +306,7 @@ class Evaluator:
             c.coupling.gain,
             c.fitness.height_lo,
             c.fitness.height_hi,
+            HEIGHT_CODES[c.fitness.height_of],
         )
         return {
             "distance": self.ep.distance.to_numpy()[:b],

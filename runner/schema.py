@@ -334,6 +334,13 @@ class Fitness:
         default=1.1,
         metadata=meta(doc="episode ends when the COM height rises above this fraction", gt=0),
     )
+    height_of: Literal["com", "base"] = field(
+        default="com",
+        metadata=meta(
+            doc="whose height the band checks: com (the whole body's centre of mass) or base "
+            "(the hip or trunk body's own centre of mass, as ODE's body position)"
+        ),
+    )
     on_termination: Literal["distance", "zero"] = field(
         default="distance",
         metadata=meta(

@@ -123,6 +123,20 @@ def test_episode_is_batch_invariant_bit_for_bit(toy):
     assert (ended != END_TIME).any() and (ended == END_TIME).any()  # the band ends some
 
 
+def test_height_band_of_the_base_body(toy):
+    """``fitness.height_of = "base"``: the chain's welded anchor never moves, so no episode
+    ends by the band, while the COM reading ends some (test above)."""
+    cfg, ev = toy
+    base = dataclasses.replace(cfg, fitness=dataclasses.replace(cfg.fitness, height_of="base"))
+    ev.cfg = base
+    try:
+        res = _evaluate(ev, _networks(20), np.arange(20))
+    finally:
+        ev.cfg = cfg
+    assert set(res["ended"]) <= {END_TIME, END_ERROR}
+    assert np.all(res["steps"][res["ended"] == END_TIME] == ev.n_steps)
+
+
 def test_score_rules():
     result = {
         "distance": np.array([1.5, -0.4, 2.0, 0.7, 0.9]),
@@ -203,7 +217,7 @@ def _checkpoint_generation(path: Path) -> int:
 
 def _interrupt_at(proc, out: Path, generation: int, sig) -> int:
     """Send ``sig`` once the checkpoint reaches ``generation``; the generation it held."""
-    deadline = time.monotonic() + 300
+    deadline = time.monotonic() + 900  # a cold compile on a loaded machine takes minutes
     while _checkpoint_generation(out) < generation and proc.poll() is None:
         assert time.monotonic() < deadline, "no checkpoint in time"
         time.sleep(0.01)
