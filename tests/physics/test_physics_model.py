@@ -38,7 +38,8 @@ def test_masses_follow_volume_and_scale():
 
 def test_limits_of_table_1():
     m = build_model("complete")
-    lo, hi = dict(zip(m.joint_name, m.joint_limit_lo)), dict(zip(m.joint_name, m.joint_limit_hi))
+    lo = dict(zip(m.joint_name, m.joint_limit_lo, strict=True))
+    hi = dict(zip(m.joint_name, m.joint_limit_hi, strict=True))
     assert (lo["left_hip"], hi["left_hip"]) == pytest.approx((-np.pi / 6, 0.75 * np.pi))
     assert (lo["right_knee"], hi["right_knee"]) == pytest.approx((-0.75 * np.pi, 0.0))
     assert (lo["left_ankle"], hi["left_ankle"]) == pytest.approx((-0.25 * np.pi, 0.0))
