@@ -15,7 +15,7 @@ from physics.api import BipedSim
 from physics.model import build_model
 from physics.solver import func_step
 
-_N_RANDOM = 64  # bipeds in the default random-driving run (the slow one uses 10,000)
+_N_BATCH = 32  # bipeds of the shared sim (one compile for the module); slow run: 10,000
 _STEPS_8S = 800  # 8 s at dt = 0.01
 
 
@@ -32,20 +32,20 @@ def _drive(sim, targets, every=20):
 
 
 @pytest.fixture(scope="module")
-def simple8():
-    return BipedSim(build_model("simple"), 8)
+def simple_batch():
+    return BipedSim(build_model("simple"), _N_BATCH)
 
 
-def test_batch_invariance(simple8):
-    m = simple8.model_np
-    tg = _targets(1, 8, m.n_joints, 200)
-    simple8.reset()
-    many = _drive(simple8, tg)
+def test_batch_invariance(simple_batch):
+    m = simple_batch.model_np
+    tg = _targets(1, _N_BATCH, m.n_joints, 200)
+    simple_batch.reset()
+    many = _drive(simple_batch, tg)
     # Same biped moved to another slot of the batch, other slots given other inputs.
-    tg2 = _targets(2, 8, m.n_joints, 200)
+    tg2 = _targets(2, _N_BATCH, m.n_joints, 200)
     tg2[:, 5] = tg[:, 2]
-    simple8.reset()
-    moved = _drive(simple8, tg2)
+    simple_batch.reset()
+    moved = _drive(simple_batch, tg2)
     assert np.array_equal(many[2], moved[5])
     alone = BipedSim(m, 1)
     single = _drive(alone, tg[:, 2:3])
@@ -88,11 +88,11 @@ def test_thread_count_invariance():
     assert outs[0] == outs[1]
 
 
-def test_random_driving_no_errors():
-    m = build_model("simple")
-    sim = BipedSim(m, _N_RANDOM)
-    _drive(sim, _targets(3, _N_RANDOM, m.n_joints, _STEPS_8S))
-    assert np.all(sim.errno() == 0)
+def test_random_driving_no_errors(simple_batch):
+    m = simple_batch.model_np
+    simple_batch.reset()
+    _drive(simple_batch, _targets(3, _N_BATCH, m.n_joints, _STEPS_8S))
+    assert np.all(simple_batch.errno() == 0)
 
 
 @pytest.mark.slow
@@ -119,17 +119,21 @@ def kernel_episode(
             func_step(model, state, params, i_e)
 
 
-def test_fused_episode_kernel_matches_host_loop(simple8):
-    m = simple8.model_np
-    i_e, i_j = np.meshgrid(np.arange(8), np.arange(m.n_joints), indexing="ij")
+def test_fused_episode_kernel_matches_host_loop(simple_batch):
+    m = simple_batch.model_np
+    i_e, i_j = np.meshgrid(np.arange(_N_BATCH), np.arange(m.n_joints), indexing="ij")
     targets = np.stack([2.0 * np.sin(0.3 * t + 1.1 * i_j + 0.7 * i_e) for t in range(100)])
-    simple8.reset()
-    kernel_episode(simple8.model, simple8.state, simple8.params, targets)
-    fused = np.concatenate([simple8.base_pose()[0], simple8.joint_q(), simple8.qvel()], 1)
-    simple8.reset()
+    simple_batch.reset()
+    kernel_episode(simple_batch.model, simple_batch.state, simple_batch.params, targets)
+    fused = np.concatenate(
+        [simple_batch.base_pose()[0], simple_batch.joint_q(), simple_batch.qvel()], 1
+    )
+    simple_batch.reset()
     for t in range(100):
-        simple8.set_motors(targets[t])
-        simple8.step(1)
-    host = np.concatenate([simple8.base_pose()[0], simple8.joint_q(), simple8.qvel()], 1)
+        simple_batch.set_motors(targets[t])
+        simple_batch.step(1)
+    host = np.concatenate(
+        [simple_batch.base_pose()[0], simple_batch.joint_q(), simple_batch.qvel()], 1
+    )
     assert np.array_equal(fused, host)
-    assert np.all(simple8.errno() == 0)
+    assert np.all(simple_batch.errno() == 0)
