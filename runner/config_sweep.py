@@ -205,5 +205,9 @@ def points(obj: Any) -> list[tuple[str, Any]]:
             concrete = replace_at(concrete, path_parts(key), value)
         if getattr(concrete, "sweep", ()):  # a root whose sweep survived replace
             object.__setattr__(concrete, "sweep", ())
+        if getattr(getattr(concrete, "experiment", None), "sweep_zip", ()):
+            # A point sweeps nothing: its zip groups would name keys that are not swept,
+            # and its dumped config.toml must load back (cpg replay reads it).
+            concrete = replace_at(concrete, ("experiment", "sweep_zip"), ())
         out.append((label(values, names), concrete))
     return out

@@ -108,6 +108,9 @@ def test_zip_takes_values_together(write):
         "n_neurons=9,biped=complete,mass_scale=2",
     ]
     assert load_config(write(dump_config(cfg))) == cfg
+    for _, point in sweep_points(cfg):  # a point's config.toml loads back (cpg replay)
+        assert point.experiment.sweep_zip == ()
+        assert load_config(write(dump_config(point))) == point
 
 
 def test_zip_errors(write):
