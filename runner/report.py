@@ -206,8 +206,8 @@ def table2(run: Run) -> list[Finding]:
 def fig5(run: Run) -> Finding:
     path = run.path / "tables" / "fig5.csv"
     paper = (
-        "mean best fitness per generation: adaptive above center-crossing above random, "
-        "adaptive reaching high fitness in fewer generations"
+        "mean best and average fitness per generation: adaptive above center-crossing above "
+        "random, adaptive reaching high fitness in fewer generations"
     )
     if not path.is_file():
         return Finding("Fig. 5", paper, f"{path} missing", NOT_RUN, "no Fig. 5 data", run)
@@ -216,14 +216,30 @@ def fig5(run: Run) -> Finding:
     marks = sorted({len(rows) // 4, len(rows) // 2, len(rows) - 1})
     ours = "; ".join(
         f"gen {rows[g]['generation']}: "
-        + ", ".join(f"{s} {float(rows[g][f'{s}_best']):.2f}" for s in _ORDER)
+        + ", ".join(
+            f"{s} {float(rows[g][f'{s}_best']):.2f} (avg {float(rows[g][f'{s}_average']):.2f})"
+            for s in _ORDER
+        )
         for g in marks
     )
-    above = [
-        float(rows[g]["adaptive_best"]) >= float(rows[g]["center_crossing_best"]) for g in marks
-    ]
-    verdict = REPRODUCED if all(above) else PARTLY if above[-1] else NOT
-    reason = "" if all(above) else "adaptive is not ahead of center-crossing at every quarter"
+
+    def ordered(g: int, measure: str) -> bool:
+        v = [float(rows[g][f"{s}_{measure}"]) for s in ("random", "center_crossing", "adaptive")]
+        return v[0] <= v[1] <= v[2]
+
+    best_ok = [ordered(g, "best") for g in marks]
+    average_ok = ordered(marks[-1], "average")
+    if all(best_ok) and average_ok:
+        verdict, reason = REPRODUCED, ""
+    elif best_ok[-1]:
+        verdict = PARTLY
+        reason = (
+            "the best curves are ordered as in the paper at the end"
+            + ("" if all(best_ok) else ", not at every quarter")
+            + ("" if average_ok else "; the average curves are not")
+        )
+    else:
+        verdict, reason = NOT, "the best curves are not ordered as in the paper at the end"
     return Finding("Fig. 5", paper, ours, verdict, reason, run)
 
 

@@ -233,7 +233,7 @@ def test_fig8_period_rule(period, verdict):
     assert _verdict("fig8", [_row()], points=[{"best": best}]) == verdict
 
 
-def _table2(tmp_path, best: dict, p: float) -> report.Run:
+def _table2(tmp_path, best: dict, p: float, averages=(0.05, 0.1, 0.15)) -> report.Run:
     strategies = {
         s: {"runs": 5, "best_mean": b, "best_std": 0.5, "average_mean": b / 2,
             "average_std": 0.2, "oscillating_first": 1.0 if s == "adaptive" else 0.3}
@@ -242,8 +242,12 @@ def _table2(tmp_path, best: dict, p: float) -> report.Run:
     paper = {s: {"best": (1.0, 0.1), "average": (0.5, 0.1)} for s in best}
     tests = [{"a": "random", "b": "adaptive", "measure": "best", "p": p}]
     (tmp_path / "tables").mkdir(exist_ok=True)
-    rows = ["generation,random_best,center_crossing_best,adaptive_best"]
-    rows += [f"{g},{0.1 * g},{0.2 * g},{0.3 * g}" for g in range(8)]
+    rows = [
+        "generation,random_best,random_average,center_crossing_best,"
+        "center_crossing_average,adaptive_best,adaptive_average"
+    ]
+    a_r, a_c, a_a = averages
+    rows += [f"{g},{0.1 * g},{a_r * g},{0.2 * g},{a_c * g},{0.3 * g},{a_a * g}" for g in range(8)]
     (tmp_path / "tables" / "fig5.csv").write_text("\n".join(rows) + "\n")
     res = {"strategies": strategies, "paper": paper, "tests": tests}
     return report.Run(tmp_path, "table2_strategies", res, {})
@@ -262,3 +266,12 @@ def test_table2_and_fig5_rules(tmp_path, best, p, verdict):
     assert found["Table 2"].verdict == verdict
     assert found["Fig. 5"].verdict == "reproduced"  # adaptive ahead at every quarter
     assert found["All adaptive individuals rhythmic (Sect. 7.1)"].verdict == "reproduced"
+
+
+def test_fig5_needs_the_average_curves_ordered_too(tmp_path):
+    """Best curves ordered but the adaptive population average lowest: partly."""
+    best = {"random": 1.0, "center_crossing": 2.0, "adaptive": 3.0}
+    run = _table2(tmp_path, best, 0.01, averages=(0.15, 0.1, 0.05))
+    found = {f.claim: f for f in report.findings_of(run)}
+    assert found["Fig. 5"].verdict == "partly"
+    assert "average curves are not" in found["Fig. 5"].reason
