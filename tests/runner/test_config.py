@@ -12,26 +12,9 @@ from runner import config as cfgmod
 from runner.config import ConfigError, meta
 from runner.experiments import EXPERIMENTS
 from runner.schema import CTRNN, Config, Experiment, dump_config, load_config
+from tests.runner.config_files import errors
 
 HEAD = '[experiment]\nkind = "fig1_initial_conditions"\n'
-
-
-@pytest.fixture
-def write(tmp_path, monkeypatch):
-    """Write a TOML file in a temp cwd; returns its (relative) name."""
-    monkeypatch.chdir(tmp_path)
-
-    def _write(text: str, name: str = "walk.toml") -> str:
-        (tmp_path / name).write_text(textwrap.dedent(text))
-        return name
-
-    return _write
-
-
-def errors(path: str, overrides=()) -> list[str]:
-    with pytest.raises(ConfigError) as e:
-        load_config(path, list(overrides))
-    return e.value.messages
 
 
 def test_minimal_file_gets_defaults_and_name_from_stem(write):

@@ -4,30 +4,11 @@ from __future__ import annotations
 
 import textwrap
 
-import pytest
-
-from runner.config import ConfigError
 from runner.config_sweep import label_value
 from runner.schema import dump_config, load_config, sweep_points
+from tests.runner.config_files import errors
 
 HEAD = '[experiment]\nkind = "paper_evolution"\n'
-
-
-@pytest.fixture
-def write(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-
-    def _write(text: str, name: str = "walk.toml") -> str:
-        (tmp_path / name).write_text(textwrap.dedent(text))
-        return name
-
-    return _write
-
-
-def errors(path: str, overrides=()) -> list[str]:
-    with pytest.raises(ConfigError) as e:
-        load_config(path, list(overrides))
-    return e.value.messages
 
 
 def test_cross_product_labels_and_concrete_points(write):
