@@ -383,7 +383,7 @@ _AXIS_FLEX = (0.0, -1.0, 0.0)  # hip, knee, shoulder, neck: positive swings forw
 _AXIS_ANKLE = (0.0, 1.0, 0.0)  # ankle: negative lifts the toe
 
 
-def _add_leg(bld: _Builder, side: str, parent: int, hip_pos, fmax: float, foot_arc_deg: float):
+def _add_leg(bld: _Builder, side: str, parent: int, hip_pos, fmax: float, foot):
     lo, hi = HIP_RANGE
     thigh = bld.body(
         f"{side}_thigh",
@@ -401,28 +401,31 @@ def _add_leg(bld: _Builder, side: str, parent: int, hip_pos, fmax: float, foot_a
     )
     bld.geom(shank, "cylinder", (0.0, 0.0, -LEG_LENGTH / 2), (LEG_RADIUS, LEG_LENGTH / 2, 0.0))
     lo, hi = ANKLE_RANGE
-    foot = bld.body(
+    foot_arc_deg, segment_length = foot
+    foot_body = bld.body(
         f"{side}_foot",
         shank,
         (0.0, 0.0, -LEG_LENGTH),
         joint=dict(name=f"{side}_ankle", axis=_AXIS_ANKLE, lo=lo, hi=hi, fmax=fmax),
     )
-    for pos, quat in foot_segments(foot_arc_deg):
-        bld.geom(foot, "box", pos, np.array(FOOT_BOX) / 2, quat)
+    half = np.array([segment_length, FOOT_BOX[1], FOOT_BOX[2]]) / 2
+    for pos, quat in foot_segments(foot_arc_deg, segment_length):
+        bld.geom(foot_body, "box", pos, half, quat)
 
 
-def foot_segments(foot_arc_deg: float):
+def foot_segments(foot_arc_deg: float, segment_length: float = FOOT_BOX[0]):
     """Poses (pos, quat) in the foot frame of the sole's 6 boxes.
 
     Table 1's box lengths are read as ODE's (lx, ly, lz), as for the trunk: 5 mm along
-    the foot, 10 cm across it, 1 cm thick, so the six segments make a 3 cm sole. They sit
+    the foot (``segment_length``), 10 cm across it, 1 cm thick, so the six segments make
+    a 3 cm sole. They sit
     edge to edge on a circular arch whose ends are lower than its middle: seen from the ground
     the sole is concave, so a foot rests on its heel and toe segments. Consecutive
     segments turn by ``foot_arc_deg`` about y; the middle of the arch's top touches the
     ankle (the foot frame origin).
     """
     n = N_FOOT_BOXES
-    lx, _, lz = FOOT_BOX
+    lx, lz = segment_length, FOOT_BOX[2]
     out = []
     if foot_arc_deg <= 0.0:
         for k in range(n):
@@ -448,6 +451,7 @@ def build_model(
     motor_max_torque: float = 50.0,
     joint_armature: float = 0.01,
     foot_arc_deg: float = 6.0,
+    foot_segment_length: float = FOOT_BOX[0],
     leg_spacing: float = 0.2,
     box_size=(0.1, 0.1, 0.1),
     pendulum_length: float = 1.0,
@@ -470,6 +474,8 @@ def build_model(
         joint_armature: kg m^2, rotor inertia of every actuated hinge (0 for the test
             kinds "pendulum" and "chain", whose hinges are passive).
         foot_arc_deg: degrees between consecutive sole segments (0 = flat sole).
+        foot_segment_length: m, each sole segment's length along the foot (Table 1: 0.005,
+            a 3 cm sole; see docs/interpretation.md, Physics).
         leg_spacing: m, lateral distance between the two hip joints (the hip cylinder's
             length for the simple biped).
         box_size: full side lengths (m) of the "box" kind.
@@ -486,20 +492,22 @@ def build_model(
         motor_max_torque=motor_max_torque,
         joint_armature=joint_armature,
         foot_arc_deg=foot_arc_deg,
+        foot_segment_length=foot_segment_length,
     )
     if kind in ("pendulum", "chain"):
         joint_armature = 0.0
     bld = _Builder(density, mass_scale, joint_armature)
     fmax = float(motor_max_torque)
     half_w = leg_spacing / 2
+    foot = (foot_arc_deg, foot_segment_length)
     if kind == "simple":
         # Base frame at the hip cylinder's centre; the hinges sit at its two ends.
         z0 = 2 * LEG_LENGTH + 0.02
         base = bld.body("hip", -1, (0.0, 0.0, z0))
         cyl_y = axis_angle_quat((1.0, 0.0, 0.0), _PI / 2)  # local z -> world y
         bld.geom(base, "cylinder", (0.0, 0.0, 0.0), (HIP_RADIUS, HIP_LENGTH / 2, 0.0), cyl_y)
-        _add_leg(bld, "left", base, (0.0, half_w, 0.0), fmax, foot_arc_deg)
-        _add_leg(bld, "right", base, (0.0, -half_w, 0.0), fmax, foot_arc_deg)
+        _add_leg(bld, "left", base, (0.0, half_w, 0.0), fmax, foot)
+        _add_leg(bld, "right", base, (0.0, -half_w, 0.0), fmax, foot)
         return bld.build(kind, 6, params)
     if kind == "complete":
         if ninth_joint != "neck":
@@ -507,8 +515,8 @@ def build_model(
         tx, ty, tz = TRUNK_SIZE
         base = bld.body("trunk", -1, (0.0, 0.0, 2 * LEG_LENGTH + tz / 2 + 0.02))
         bld.geom(base, "box", (0.0, 0.0, 0.0), (tx / 2, ty / 2, tz / 2))
-        _add_leg(bld, "left", base, (0.0, half_w, -tz / 2), fmax, foot_arc_deg)
-        _add_leg(bld, "right", base, (0.0, -half_w, -tz / 2), fmax, foot_arc_deg)
+        _add_leg(bld, "left", base, (0.0, half_w, -tz / 2), fmax, foot)
+        _add_leg(bld, "right", base, (0.0, -half_w, -tz / 2), fmax, foot)
         lo, hi = SHOULDER_RANGE
         for side, sgn in (("left", _LEFT), ("right", _RIGHT)):
             arm = bld.body(

@@ -189,6 +189,7 @@ def build_biped(physics_cfg):
         mass_scale=physics_cfg.mass_scale,
         motor_max_torque=physics_cfg.motor_max_torque,
         foot_arc_deg=physics_cfg.foot_arc_deg,
+        foot_segment_length=physics_cfg.foot_segment_length,
     )
     if physics_cfg.biped == "chain":
         kwargs["chain_links"] = physics_cfg.chain_links

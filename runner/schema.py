@@ -239,6 +239,15 @@ class Physics:
     foot_arc_deg: float = field(
         default=6.0, metadata=meta(doc="angle between consecutive sole arcs", unit="deg", ge=0)
     )
+    foot_segment_length: float = field(
+        default=0.005,
+        metadata=meta(
+            doc="length along the foot of each of the 6 sole arcs (Table 1: 0.005, a 3 cm sole)",
+            unit="m",
+            gt=0,
+            le=0.1,
+        ),
+    )
     dt: float = field(default=0.01, metadata=meta(doc="physics time step", unit="s", gt=0))
     iterations: int = field(
         default=20, metadata=meta(doc="projected Gauss-Seidel sweeps per step", ge=1)
