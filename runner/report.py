@@ -443,8 +443,9 @@ def findings_of(run: Run) -> list[Finding]:
 # The document.
 
 
-def build(runs: list[Run]) -> str:
-    """The Markdown report of ``runs`` (same runs, same text: no date of its own)."""
+def build(runs: list[Run], notes: str = "", notes_path: str | Path | None = None) -> str:
+    """The Markdown report of ``runs`` (same runs, same text: no date of its own), with
+    ``notes`` (Markdown written by hand: how the runs were made) appended."""
     found: dict[str, list[Finding]] = {}
     for run in runs:
         for f in findings_of(run):
@@ -466,7 +467,9 @@ def build(runs: list[Run]) -> str:
         "Regenerate with:",
         "",
         "```sh",
-        "cpg report " + " ".join(shlex.quote(s) for s in sources),
+        "cpg report "
+        + " ".join(shlex.quote(s) for s in sources)
+        + (f" --notes {shlex.quote(str(notes_path))}" if notes_path is not None else ""),
         "```",
         "",
         "Verdicts: **reproduced** (the paper's statement holds by the rule given), **partly** "
@@ -485,6 +488,8 @@ def build(runs: list[Run]) -> str:
         "## Claims",
         *sections,
     ]
+    if notes.strip():
+        lines += ["", notes.strip()]
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -509,8 +514,17 @@ def _section(f: Finding, command: str) -> str:
     return "\n".join(out)
 
 
-def write(dirs: list[str | Path], out: str | Path = DEFAULT_OUT) -> Path:
-    """Build the report of run directories ``dirs`` into ``out`` (atomically)."""
+def write(
+    dirs: list[str | Path], out: str | Path = DEFAULT_OUT, notes: str | Path | None = None
+) -> Path:
+    """Build the report of run directories ``dirs`` (and the Markdown file ``notes``, if
+    given) into ``out`` (atomically)."""
+    notes_text = ""
+    if notes is not None:
+        try:
+            notes_text = Path(notes).read_text("utf-8")
+        except OSError as e:
+            raise saved.MissingData(f"{notes}: cannot read the notes file ({e.strerror})") from e
     runs = [load_run(d) for d in dirs]
     for run in runs:
         if not findings_of(run):
@@ -520,7 +534,7 @@ def write(dirs: list[str | Path], out: str | Path = DEFAULT_OUT) -> Path:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(build(runs), encoding="utf-8")
+    tmp.write_text(build(runs, notes_text, notes), encoding="utf-8")
     tmp.replace(out)
     return out
 
@@ -530,11 +544,16 @@ def _args_report(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "-o", "--out", default=str(DEFAULT_OUT), help=f"the report (default {DEFAULT_OUT})"
     )
+    p.add_argument(
+        "--notes",
+        metavar="FILE.md",
+        help="Markdown appended to the report: which runs were reduced and how, by hand",
+    )
 
 
 def cmd_report(args: argparse.Namespace) -> int:
     try:
-        out = write(args.dirs, args.out)
+        out = write(args.dirs, args.out, args.notes)
     except saved.MissingData as e:
         print(f"cpg report: {e}", file=sys.stderr, flush=True)
         return 2

@@ -150,6 +150,15 @@ def test_report_from_the_toy_runs(toy_runs, tmp_path):
     assert f"`{toy_runs['fig9_coef_activation']}`" in text
     assert "made by `cpg run " in text
     assert cli.main(["report", str(tmp_path / "nope"), "-o", str(out)]) == cli.EXIT_USAGE
+    notes = tmp_path / "notes.md"
+    notes.write_text("## How these runs were reduced\n\nBy hand.\n")
+    assert cli.main(["report", *dirs, "-o", str(out), "--notes", str(notes)]) == cli.EXIT_OK
+    with_notes = out.read_text()
+    assert with_notes.startswith(text.split("```sh")[0])
+    assert with_notes.rstrip().endswith("By hand.") and f"--notes {notes}" in with_notes
+    missing = ["report", *dirs, "-o", str(out), "--notes", str(tmp_path / "none.md")]
+    assert cli.main(missing) == cli.EXIT_USAGE
+    assert out.read_text() == with_notes  # nothing half-written
 
 
 def test_resume_runs_only_the_points_not_done(toy_runs, tmp_path):
