@@ -344,9 +344,7 @@ class BipedSim:
         self.state.base_quat.from_numpy(quat / np.linalg.norm(quat, axis=1, keepdims=True))
         nj = max(m.n_joints, 1)
         jq = j0 if joint_q is None else joint_q
-        self.state.joint_q.from_numpy(
-            _rows(_pad(np.atleast_1d(jq), nj) if m.n_joints else np.zeros(1), n, nj)
-        )
+        self.state.joint_q.from_numpy(_rows(jq if m.n_joints else np.zeros(1), n, nj))
         if qvel is not None:
             self.state.qvel.from_numpy(_rows(qvel, n, max(m.n_dofs, 1)))
         self.state.joint_max_torque.from_numpy(_rows(_pad(m.joint_max_torque, nj), n, nj))

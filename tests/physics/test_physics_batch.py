@@ -52,6 +52,16 @@ def test_batch_invariance(simple_batch):
     assert np.array_equal(many[2], single[0])
 
 
+def test_reset_takes_a_pose_per_biped(simple_batch):
+    n, nj = _N_BATCH, simple_batch.model_np.n_joints
+    poses = np.linspace(-0.3, 0.0, n * nj).reshape(n, nj)
+    simple_batch.reset(joint_q=poses)
+    assert np.array_equal(simple_batch.joint_q(), poses)
+    simple_batch.reset(joint_q=poses[1])  # one pose for all
+    assert np.array_equal(simple_batch.joint_q(), np.broadcast_to(poses[1], (n, nj)))
+    simple_batch.reset()
+
+
 _THREAD_SCRIPT = textwrap.dedent(
     """
     import json, sys
