@@ -210,7 +210,8 @@ def _activation_axes(ax, model, traj, lo: int, hi: int, others: bool = False) ->
     ax.set_xlabel("step")
     ax.set_ylabel("node output")
     ax.set_ylim(0, 1)
-    ax.legend(fontsize=7, ncol=5, loc="upper right")
+    if ax.get_legend_handles_labels()[0]:  # the test-only chain body has no hips or knees
+        ax.legend(fontsize=7, ncol=5, loc="upper right")
     ax.grid(alpha=0.3)
 
 
