@@ -204,7 +204,16 @@ def test_resume_in_process_is_bit_identical(toy, tmp_path):
 def _cpg(*args, cwd):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "runner", *args]
-    return subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # A shell's background job inherits SIGINT ignored, and Python then never raises
+    # KeyboardInterrupt; give the child the default disposition whoever launched pytest.
+    return subprocess.Popen(
+        cmd,
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
 
 
 def _checkpoint_generation(path: Path) -> int:
