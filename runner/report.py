@@ -29,6 +29,7 @@ from runner import saved
 DEFAULT_OUT = Path("docs/reproduction.md")
 REPRODUCED, PARTLY, NOT, NOT_RUN = "reproduced", "partly", "not", "not run"
 RISE = 1.05  # Fig. 9: a frequency "rises" when it exceeds the previous one by 5%
+SIZE_KEYS = frozenset({"evolution.runs", "evolution.population", "evolution.generations"})
 WALKER_NOTE = "a walker ran the whole episode inside the height band and walked >= {d:g} m"
 
 
@@ -45,6 +46,15 @@ class Run:
     def command(self) -> str:
         argv = self.manifest.get("argv") or []
         return shlex.join(argv) if argv else "(unknown)"
+
+    @property
+    def variant(self) -> list[str]:
+        """The ``--set`` overrides of its command that change the model, not only the size
+        of the search (runs, population, generations): such a run is a variant."""
+        argv = self.manifest.get("argv") or []
+        sets = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--set"]
+        sets += [a.split("=", 1)[1] for a in argv if a.startswith("--set=")]
+        return [s for s in sets if s.split("=", 1)[0].strip() not in SIZE_KEYS]
 
     @property
     def commit(self) -> str:
@@ -182,7 +192,7 @@ def table2(run: Run) -> list[Finding]:
         else:
             verdict, reason = NOT, "the ordering of the strategies differs"
         reason += (
-            f" (Mann-Whitney p, random vs adaptive best: {_f(p_best, 3)}); absolute distances "
+            f" (Mann-Whitney p, random vs adaptive best: {p_best:.2g}); absolute distances "
             "depend on our solver and body, not ODE's"
         )
         out.append(Finding("Table 2", paper, ours, verdict, reason, run))
@@ -265,12 +275,16 @@ def _walks(run: Run, claim: str, paper: str) -> Finding:
     row = _rows(run)[0]
     best = run.results["points"][0]["best"]
     rhythmic = best["hip"]["rhythmic"]
+    # The claim is walking; rhythmic activations alone are the separate Sect. 7.1 claim.
     if row["walkers"] > 0 and rhythmic:
         verdict, reason = REPRODUCED, ""
-    elif rhythmic and row["champion_fitness"] > 0:
-        verdict, reason = PARTLY, "rhythmic, but no champion is a stable walker"
+    elif row["walkers"] > 0:
+        verdict, reason = PARTLY, "a champion walks, but its hip activations are not rhythmic"
     else:
-        verdict, reason = NOT, "no rhythmic walking champion"
+        verdict = NOT
+        reason = "no champion is a stable walker" + (
+            " (their activations are rhythmic)" if rhythmic else ""
+        )
     d = run.results["protocol"]["walker_distance"]
     return Finding(claim, paper, _walk_text(row) + f" ({WALKER_NOTE.format(d=d)})", verdict,
                    reason, run)  # fmt: skip
@@ -456,7 +470,7 @@ def build(runs: list[Run], notes: str = "", notes_path: str | Path | None = None
     for claim in order:
         for f in found.get(claim) or [Finding(claim, "", "", NOT_RUN, "no run directory given")]:
             where = f"`{f.run.path}`" if f.run else f"`{commands.get(claim, '')}`"
-            rows.append(f"| {claim} | {f.verdict} | {where} |")
+            rows.append(f"| {_title(f)} | {f.verdict} | {where} |")
             sections.append(_section(f, commands.get(claim, "")))
     sources = sorted({str(r.path) for r in runs})
     lines = [
@@ -493,8 +507,15 @@ def build(runs: list[Run], notes: str = "", notes_path: str | Path | None = None
     return "\n".join(lines).rstrip() + "\n"
 
 
+def _title(f: Finding) -> str:
+    """The claim, and the overrides of a variant run (one that changes the paper's setup)."""
+    variant = f.run.variant if f.run else []
+    return f.claim + (" — variant: " + ", ".join(f"`{v}`" for v in variant) if variant else "")
+
+
 def _section(f: Finding, command: str) -> str:
-    out = ["", f"### {f.claim}", ""]
+    variant = f.run.variant if f.run else []
+    out = ["", f"### {_title(f)}", ""]
     if f.run is None:
         out.append(
             f"- **Verdict**: {NOT_RUN}. Run `{command}`, then `cpg report` on its directory."
@@ -506,7 +527,13 @@ def _section(f: Finding, command: str) -> str:
     out += [
         f"- **Paper**: {f.paper}.",
         f"- **Ours**: {f.ours}.",
-        f"- **Verdict**: {verdict}.",
+        f"- **Verdict**: {verdict}."
+        + (
+            " This run changes the paper's setup (the variant above): read it as a "
+            "diagnosis, not as the paper's experiment."
+            if variant
+            else ""
+        ),
         f"- **Run**: `{f.run.path}` ({f.run.kind}, status {status}"
         + (f", finished {finished}" if finished else "")
         + f", commit {f.run.commit}); made by `{f.run.command}`.",

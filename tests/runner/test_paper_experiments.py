@@ -143,7 +143,11 @@ def test_report_from_the_toy_runs(toy_runs, tmp_path):
     dirs = [str(toy_runs[n]) for n in TOY_RUNS]
     assert cli.main(["report", *dirs, "-o", str(out)]) == cli.EXIT_OK
     text = out.read_text()
-    summary = dict(re.findall(r"^\| ([^|]+?) \| (reproduced|partly|not|not run) \|", text, re.M))
+    summary = dict(
+        re.findall(r"^\| ([^|]+?)(?: — variant: [^|]*)? \| (reproduced|partly|not|not run) \|",
+                   text, re.M)
+    )  # fmt: skip
+    assert "— variant: `physics.biped=chain`" in text  # the toy recipes change the body
     assert summary["Table 2"] == "not run" and summary["Fig. 10"] == "not run"
     for claim in ("Fig. 6 (flat)", "Fig. 9", "Mass"):
         assert summary[claim] != "not run", claim
@@ -218,6 +222,30 @@ def test_fig10_rule(average, verdict):
     coefs = (0.005, 0.01, 0.05, 0.1, 0.2, 0.3)
     rows = [_row(coef=c, average_mean=float(a)) for c, a in zip(coefs, average, strict=True)]
     assert _verdict("fig10", rows) == verdict
+
+
+@pytest.mark.parametrize(
+    "walkers, rhythmic, verdict",
+    [(1, True, "reproduced"), (1, False, "partly"), (0, True, "not"), (0, False, "not")],
+)
+def test_walking_rule(walkers, rhythmic, verdict):
+    """Figs. 6-8 claim walking: rhythmic activations without a walker are not it."""
+    res = {
+        "claim": "fig6",
+        "rows": [_row(walkers=walkers)],
+        "points": [{"best": {"hip": {"rhythmic": rhythmic}}}],
+        "protocol": {"walker_distance": 1.0},
+    }
+    assert report.findings_of(_run(res))[0].verdict == verdict
+
+
+def test_a_run_that_changes_the_setup_is_labelled_a_variant():
+    argv = ["cpg", "run", "x.toml", "--set", "evolution.runs=5", "--set",
+            "physics.foot_segment_length=0.03", "--set=evolution.generations=3"]  # fmt: skip
+    run = report.Run(Path("runs/x"), "paper_evolution", {}, {"argv": argv})
+    assert run.variant == ["physics.foot_segment_length=0.03"]
+    sized = report.Run(Path("runs/y"), "paper_evolution", {}, {"argv": argv[:5]})
+    assert sized.variant == []
 
 
 @pytest.mark.parametrize(
