@@ -418,9 +418,9 @@ def foot_segments(foot_arc_deg: float, segment_length: float = FOOT_BOX[0]):
 
     Table 1's box lengths are read as ODE's (lx, ly, lz), as for the trunk: 5 mm along
     the foot (``segment_length``), 10 cm across it, 1 cm thick, so the six segments make
-    a 3 cm sole. They sit
-    edge to edge on a circular arch whose ends are lower than its middle: seen from the ground
-    the sole is concave, so a foot rests on its heel and toe segments. Consecutive
+    a 3 cm sole. They sit edge to edge on a circular arch whose ends are lower than its
+    middle: seen from the ground the sole is concave, so a foot rests on its heel and toe
+    segments. Consecutive
     segments turn by ``foot_arc_deg`` about y; the middle of the arch's top touches the
     ankle (the foot frame origin).
     """
