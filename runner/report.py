@@ -234,7 +234,7 @@ def fig5(run: Run) -> Finding:
     )
 
     def ordered(g: int, measure: str) -> bool:
-        v = [float(rows[g][f"{s}_{measure}"]) for s in ("random", "center_crossing", "adaptive")]
+        v = [float(rows[g][f"{s}_{measure}"]) for s in _ORDER]
         return v[0] <= v[1] <= v[2]
 
     best_ok = [ordered(g, "best") for g in marks]
@@ -399,19 +399,19 @@ def mass(run: Run) -> list[Finding]:
     verdict = (
         REPRODUCED if ok_simple and ok_complete else PARTLY if ok_simple or ok_complete else NOT
     )
-    lacking = [f"x{r['mass_scale']:g}" for r in simple if r["walkers"] == 0]
-    complete_wrong = [
-        f"x{r['mass_scale']:g}" for r in complete if (r["walkers"] > 0) != (r["mass_scale"] <= 2)
-    ]
-    reason = "; ".join(
-        t
-        for ok, t in ((ok_simple, f"no simple walker at {', '.join(lacking) or 'any scale'}"),
-                      (ok_complete, "the complete biped's walkers do not match 'up to x2' at "
-                                    + (", ".join(complete_wrong) or "any scale")))
-        if not ok
-    )  # fmt: skip
     if rows and not any(r["walkers"] for r in rows):
         reason = "no walker at any mass, so the mass limits cannot show"
+    else:
+        lacking = [f"x{r['mass_scale']:g}" for r in simple if r["walkers"] == 0]
+        wrong = [f"x{r['mass_scale']:g}" for r in complete
+                 if (r["walkers"] > 0) != (r["mass_scale"] <= 2)]  # fmt: skip
+        reason = "; ".join(
+            t
+            for ok, t in ((ok_simple, f"no simple walker at {', '.join(lacking) or 'any scale'}"),
+                          (ok_complete, "the complete biped's walkers do not match 'up to x2' "
+                                        f"at {', '.join(wrong) or 'any scale'}"))
+            if not ok
+        )  # fmt: skip
     d = run.results["protocol"]["walker_distance"]
     paper = (
         "the simple biped gives stable walkers up to mass x10; the complete biped not when "

@@ -184,6 +184,7 @@ def point_row(res: dict) -> list[dict]:
         hip_hz = [c["hip"]["frequency_hz"] for c in champs if c["hip"]["rhythmic"]]
         knee_hz = [c["knee"]["frequency_hz"] for c in champs if c["knee"] and c["knee"]["rhythmic"]]
         best = max(champs, key=lambda c: c["fitness"])
+        hip_period_mean, hip_period_std = _mean_sd(hip)
         row = {"point": res["label"], **res["values"], "strategy": strategy, "runs": s["runs"]}
         row.update({k: res[k] for k in ("biped", "mass_scale", "slope_deg", "coef")})
         row.update(
@@ -193,8 +194,8 @@ def point_row(res: dict) -> list[dict]:
             average_std=s["average_std"],
             walkers=sum(c["walker"] for c in champs),
             rhythmic=len(hip),
-            hip_period_mean=_mean_sd(hip)[0],
-            hip_period_std=_mean_sd(hip)[1],
+            hip_period_mean=hip_period_mean,
+            hip_period_std=hip_period_std,
             hip_hz_mean=_mean_sd(hip_hz)[0],
             knee_hz_mean=_mean_sd(knee_hz)[0],
             champion=best["key"],
