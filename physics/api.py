@@ -27,6 +27,8 @@ DEFAULT_BETA = 0.2  # Baumgarte factor: fraction of the penetration removed per 
 DEFAULT_SLOP = 5e-4  # m (and rad for limits): penetration left uncorrected, against jitter
 DEFAULT_CFM = 1e-9  # row regularisation (keeps redundant contact rows well posed)
 DEFAULT_MAX_CONTACTS = 64
+GRAVITY = -9.81  # m/s^2 along the world z (Sect. 5)
+DEFAULT_ARMATURE = 0.01  # kg m^2 per actuated hinge (physics.model.build_model)
 ERROR_NAMES = {
     0: "ok",
     1: "NaN in the state",
@@ -92,6 +94,40 @@ class ModelFields:
         self.cand_pos = _field_from(ti.Vector.field(3, F, self.n_cand), cp)
         self.cand_radius = _field_from(ti.field(F, self.n_cand), cr)
 
+    def structure(self, model: BipedModel) -> tuple:
+        """What the compiled kernels take from a model as constants (counts, topology,
+        contact candidates): two models of one structure share the compiled kernels."""
+        cb, _, _ = contact_candidates(model)
+        return (
+            model.n_bodies,
+            model.n_joints,
+            model.n_dofs,
+            model.n_base_dofs,
+            tuple(int(p) for p in model.body_parent),
+            tuple(int(b) for b in model.joint_body),
+            tuple(int(b) for b in cb),
+        )
+
+    def assign(self, model: BipedModel) -> None:
+        """Take ``model``'s values (masses, frames, limits, armature, contact points) into
+        these fields, without a recompile; ValueError if its structure differs."""
+        if self.structure(model) != self.structure(self.model):
+            raise ValueError("the model's structure differs (another body kind)")
+        self.model = model
+        nj = max(model.n_joints, 1)
+        _, cp, cr = contact_candidates(model)
+        _field_from(self.body_mass, model.body_mass)
+        _field_from(self.body_com, model.body_com)
+        _field_from(self.body_inertia, model.body_inertia)
+        _field_from(self.body_pos, model.body_pos)
+        _field_from(self.body_rot, np.array([quat_to_mat(q) for q in model.body_quat]))
+        _field_from(self.joint_axis, _pad(model.joint_axis, nj))
+        _field_from(self.joint_armature, _pad(model.joint_armature, nj))
+        _field_from(self.joint_limit_lo, _pad(model.joint_limit_lo, nj))
+        _field_from(self.joint_limit_hi, _pad(model.joint_limit_hi, nj))
+        _field_from(self.cand_pos, cp)
+        _field_from(self.cand_radius, cr)
+
 
 @ti.data_oriented
 class SimParams:
@@ -113,6 +149,10 @@ class SimParams:
         self.beta = ti.field(F, ())
         self.slop = ti.field(F, ())
         self.cfm = ti.field(F, ())
+        self.set(dt, gravity, slope_deg, friction, n_iter, beta, slop, cfm)
+
+    def set(self, dt, gravity, slope_deg, friction, n_iter, beta, slop, cfm) -> None:
+        """Set every scalar (no recompile: they are 0-d fields)."""
         s = np.deg2rad(slope_deg)
         self.dt[None] = dt
         self.gravity[None] = (0.0, 0.0, gravity)
@@ -132,7 +172,9 @@ class StateFields:
 
     State: base_pos vec3 m; base_quat vec4 (w, x, y, z); joint_q (n_joints) rad;
         qvel Vector(n_dofs) (see physics/kinematics.py); errno i32 (0 ok, ERROR_NAMES).
-    Inputs: joint_target_vel rad/s and joint_max_torque N m, [i_e, i_j].
+    Inputs: joint_target_vel rad/s and joint_max_torque N m, [i_e, i_j]; joint_applied
+        [i_e, i_j] N m, a torque applied at the hinge besides the motor (a spring actuator;
+        zero unless a caller sets it).
     Outputs: joint_torque [i_e, i_j] N m (motor torque of the last step); n_contacts,
         contact_cand, contact_pos (m), contact_dist (m, < 0 penetrating) [i_e, i_c].
     Warm start: motor_mode [i_e, i_j] (active set), motor_lambda, limit_lambda [i_e, i_j, 2],
@@ -157,6 +199,7 @@ class StateFields:
         self.joint_target_vel = ti.field(F, (n, nj))
         self.joint_max_torque = ti.field(F, (n, nj))
         self.joint_torque = ti.field(F, (n, nj))
+        self.joint_applied = ti.field(F, (n, nj))
         self.limit_lambda = ti.field(F, (n, nj, 2))
         self.motor_lambda = ti.field(F, (n, nj))
         self.cand_lambda = ti.field(F, (n, max(mf.n_cand, 1), 3))
@@ -259,6 +302,7 @@ def kernel_clear(state: ti.template()):
         for i_j in range(state.joint_q.shape[1]):
             state.joint_target_vel[i_e, i_j] = 0.0
             state.joint_torque[i_e, i_j] = 0.0
+            state.joint_applied[i_e, i_j] = 0.0
             state.motor_mode[i_e, i_j] = 0
             state.motor_lambda[i_e, i_j] = 0.0
             state.limit_lambda[i_e, i_j, 0] = 0.0
@@ -295,7 +339,7 @@ class BipedSim:
         dt: float = 0.01,
         slope_deg: float = 0.0,
         friction: float = FRICTION_MAX,
-        gravity: float = -9.81,
+        gravity: float = GRAVITY,
         n_iter: int = DEFAULT_ITERATIONS,
         beta: float = DEFAULT_BETA,
         slop: float = DEFAULT_SLOP,
@@ -355,6 +399,12 @@ class BipedSim:
         self.state.joint_target_vel.from_numpy(_rows(target_vel, self.n_envs, nj))
         if max_torque is not None:
             self.state.joint_max_torque.from_numpy(_rows(max_torque, self.n_envs, nj))
+
+    def set_applied(self, torque):
+        """Torques applied at the hinges besides the motors, (N, n_joints) N m (kept until
+        changed; reset() clears them)."""
+        nj = max(self.model_np.n_joints, 1)
+        self.state.joint_applied.from_numpy(_rows(torque, self.n_envs, nj))
 
     def step(self, n_steps: int = 1):
         """Advance every biped by n_steps steps of dt in one kernel launch."""

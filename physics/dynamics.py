@@ -121,7 +121,8 @@ def func_force_cross(w, v, n, f):
 
 @ti.func
 def func_bias_forces(model: ti.template(), state: ti.template(), i_e, gravity):
-    """Bias forces C(q, qvel) (N, N m) into state.bias[i_e, 0, :] by Newton-Euler.
+    """Bias forces C(q, qvel) (N, N m) into state.bias[i_e, 0, :] by Newton-Euler, less
+    the applied hinge torques ``state.joint_applied``.
 
     Args:
         gravity: vec3, m/s^2 (world).
@@ -168,3 +169,6 @@ def func_bias_forces(model: ti.template(), state: ti.template(), i_e, gravity):
         state.bias[i_e, 0, i] = state.dof_a[i_e, i].dot(state.frc_n[i_e, i_b]) + state.dof_u[
             i_e, i
         ].dot(state.frc_f[i_e, i_b])
+    # Applied hinge torques (state.joint_applied, N m) enter as negative bias: M qacc = -bias.
+    for i_j in range(model.n_joints):
+        state.bias[i_e, 0, ti.static(model.n_base_dofs) + i_j] -= state.joint_applied[i_e, i_j]

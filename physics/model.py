@@ -449,7 +449,7 @@ def build_model(
     arm_radius: float = 0.05,
     ninth_joint: str = "neck",
     motor_max_torque: float = 50.0,
-    joint_armature: float = 0.01,
+    joint_armature: float = 0.01,  # physics.api.DEFAULT_ARMATURE
     foot_arc_deg: float = 6.0,
     foot_segment_length: float = FOOT_BOX[0],
     leg_spacing: float = 0.2,

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import signal
 import sys
 import threading
@@ -63,6 +64,13 @@ def _load(path: str, overrides: Sequence[str]) -> Config | None:
         return None
 
 
+class _ProfileAction(argparse.Action):
+    """``--profile NAME``: the same as ``--set experiment.profile=NAME``."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        namespace.set = [*(namespace.set or []), f"experiment.profile={json.dumps(values)}"]
+
+
 def _add_set(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--set",
@@ -72,6 +80,13 @@ def _add_set(p: argparse.ArgumentParser) -> None:
         help="override a config value, e.g. --set ctrnn.dt=0.05 or "
         "--set 'ctrnn.tau_range=[0.5, 10]' (a TOML value; a bare word is a string); "
         "repeatable",
+    )
+    p.add_argument(
+        "--profile",
+        action=_ProfileAction,
+        metavar="NAME",
+        help="lay a named reading over the file (experiments/profiles/NAME.toml, e.g. "
+        "walkable); the same as --set experiment.profile=NAME",
     )
 
 
@@ -290,12 +305,22 @@ COMMANDS: tuple[Command, ...] = (
     Command(
         "replay",
         "re-simulate a saved champion and record it (.rrd)",
-        "Re-run a champion of DIR/champions.npz with the evaluation kernel under "
-        "DIR/config.toml (optionally with another mass scale, slope or episode length) "
-        "and write DIR/replays/<champion>.rrd (or -o FILE.rrd) and its trajectory .npz. "
-        "Unchanged, the replayed fitness equals the recorded one bit for bit.",
+        "Re-run a champion of DIR/champions.npz under DIR/config.toml, or of a champion "
+        "file, with the evaluation kernel (optionally with another mass scale, slope or "
+        "episode length); write its .rrd, trajectory .npz and gait.json (runner/gait.py: "
+        "steps, alternation, gait class). Unchanged, the replayed fitness equals the "
+        "recorded one bit for bit.",
         see._args_replay,
         see.cmd_replay,
+    ),
+    Command(
+        "champion",
+        "save a champion as a self-contained file (genome plus resolved config)",
+        "Write a champion of DIR (as cpg replay selects it) to FILE.toml: DIR/config.toml "
+        "resolved, plus a [champion] table with its decoded network and its replayed gait. "
+        "cpg replay FILE.toml re-simulates it anywhere.",
+        see._args_champion,
+        see.cmd_champion,
     ),
     Command(
         "report",

@@ -208,7 +208,12 @@ def _screenshot(files, args: argparse.Namespace) -> int:
 
 
 def _args_replay(p: argparse.ArgumentParser) -> None:
-    p.add_argument("dir", metavar="DIR", help="an evolution run directory (with champions.npz)")
+    p.add_argument(
+        "dir",
+        metavar="DIR|FILE.toml",
+        help="an evolution run directory (with champions.npz) or a champion file "
+        "(experiments/champions/*.toml, written by cpg champion)",
+    )
     p.add_argument("--strategy", help="random | center_crossing | adaptive (default: the best)")
     p.add_argument("--run", type=int, metavar="K", help="the champion of replicate K")
     p.add_argument(
@@ -217,8 +222,29 @@ def _args_replay(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mass-scale", type=float, metavar="X", help="multiply every mass by X")
     p.add_argument("--slope", type=float, metavar="DEG", help="ground slope in degrees")
     p.add_argument("--seconds", type=float, metavar="T", help="episode length in seconds")
-    p.add_argument("-o", "--out", metavar="FILE.rrd", help="default: DIR/replays/<champion>.rrd")
+    p.add_argument(
+        "-o",
+        "--out",
+        metavar="DIR|FILE.rrd",
+        help="DIR: write DIR/<champion>.rrd, .npz and DIR/gait.json; FILE.rrd: that file, its "
+        ".npz and FILE.gait.json (default: DIR/replays/<champion>.*, or runs/replay-<name>/ "
+        "for a champion file)",
+    )
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+
+
+def _champion_and_config(args):
+    """(champion, config) that the replay will use; raises the loaders' errors."""
+    from pathlib import Path
+
+    from runner import replay
+
+    if Path(args.dir).is_file():
+        sets = replay._overrides(args.mass_scale, args.slope, args.seconds)
+        cfg, champ, _ = replay.load_champion_file(args.dir, sets)
+        return champ, cfg
+    champ = replay.select(args.dir, args.strategy, args.run, args.rank)
+    return champ, replay.replay_config(args.dir, args.mass_scale, args.slope, args.seconds)
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
@@ -227,8 +253,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from runner.taichi_env import init_taichi
 
     try:
-        champ = replay.select(args.dir, args.strategy, args.run, args.rank)
-        cfg = replay.replay_config(args.dir, args.mass_scale, args.slope, args.seconds)
+        champ, cfg = _champion_and_config(args)
     except (saved.MissingData, replay.ReplayError) as e:
         _err(f"cpg replay: {e}")
         return EXIT_USAGE
@@ -248,9 +273,76 @@ def cmd_replay(args: argparse.Namespace) -> int:
     )
     if not args.quiet:
         same = "" if info["changed"] else f" (bit-identical: {info['bit_identical']})"
+        g = info["gait"]
         print(
             f"{info['champion']}: fitness {info['fitness_replayed']:.6f} m replayed, "
             f"{info['fitness_recorded']:.6f} m recorded{same}; {info['frames']} frames"
         )
+        print(
+            f"gait: {g['gait_class']}, {g['duration_s']:.2f} s, {g['distance_m']:.2f} m, "
+            f"steps {g['steps_left']} left + {g['steps_right']} right, alternating "
+            f"{g['alternating']}"
+        )
         print(info["rrd"])
+        print(info["gait_json"])
+    return EXIT_OK
+
+
+# ---------------------------------------------------------------------------
+# cpg champion
+
+
+def _args_champion(p: argparse.ArgumentParser) -> None:
+    p.add_argument("dir", metavar="DIR", help="an evolution run (or sweep point) directory")
+    p.add_argument("--strategy", help="random | center_crossing | adaptive (default: the best)")
+    p.add_argument("--run", type=int, metavar="K", help="the champion of replicate K")
+    p.add_argument(
+        "--rank", type=int, default=0, metavar="R", help="else the R-th best run (0 = best)"
+    )
+    p.add_argument("-o", "--out", required=True, metavar="FILE.toml", help="the champion file")
+    p.add_argument("--note", default="", help="a line for the file's header")
+    p.add_argument("--force", action="store_true", help="overwrite an existing FILE.toml")
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+
+
+def cmd_champion(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from runner import replay, saved
+    from runner.config import ConfigError
+    from runner.rundir import RunDir
+    from runner.taichi_env import init_taichi
+
+    out = Path(args.out)
+    if out.suffix != ".toml":
+        _err(f"cpg champion: --out: {out}: must end in .toml")
+        return EXIT_USAGE
+    if out.exists() and not args.force:
+        _err(f"cpg champion: --out: {out} exists (use --force to overwrite)")
+        return EXIT_USAGE
+    try:
+        champ = replay.select(args.dir, args.strategy, args.run, args.rank)
+        cfg = replay.replay_config(args.dir)
+    except (saved.MissingData, replay.ReplayError) as e:
+        _err(f"cpg champion: {e}")
+        return EXIT_USAGE
+    except ConfigError as e:
+        for line in e.messages:
+            _err(line)
+        return EXIT_USAGE
+    init_taichi(cfg.experiment.threads, quiet=True)
+    evaluator = replay.make_evaluator(cfg)
+    fitness, result = replay.evaluate(cfg, champ, evaluator)
+    gait = replay.gait_of(cfg, champ, evaluator, int(result["ended"][0]))
+    header = (
+        f"Champion {champ.key} of {args.dir} (cpg champion); replay with: "
+        f"cpg replay {out} --out DIR\n"
+        f"{args.note}\n".rstrip("\n")
+        + f"\ngait: {gait['gait_class']}, {gait['duration_s']:.2f} s, "
+        f"{gait['distance_m']:.3f} m, steps {gait['steps_left']} + {gait['steps_right']}, "
+        f"hip period {gait['hip_period_steps']} steps; fitness {fitness:.6f} m"
+    )
+    RunDir(out.parent).write_text(out.name, replay.champion_toml(cfg, champ, gait, header))
+    if not args.quiet:
+        print(f"{out}: {champ.key}, {gait['gait_class']}, fitness {fitness:.4f} m")
     return EXIT_OK

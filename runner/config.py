@@ -508,13 +508,18 @@ def load(
     cls: type,
     overrides: Sequence[str] = (),
     prepare: Callable[[dict, Path], None] | None = None,
+    layer: Callable[[dict, Path, Sequence[str]], dict] | None = None,
 ) -> Any:
     """Load a TOML file into the dataclass ``cls``, with ``--set`` overrides.
 
-    ``prepare(raw, path)`` may fill in file-dependent defaults (it runs after
+    ``layer(raw, path, overrides)`` may lay other values over the file's (a profile;
+    it runs before the overrides, so ``--set`` wins) and raises ConfigError for its own
+    errors. ``prepare(raw, path)`` may fill in file-dependent defaults (it runs after
     the overrides, before validation). Raises ConfigError listing every error.
     """
     raw, text = read_toml(path)
+    if layer is not None:
+        raw = layer(raw, Path(path), overrides)
     raw, overridden, errors = apply_overrides(raw, overrides)
     if prepare is not None:
         prepare(raw, Path(path))

@@ -25,6 +25,8 @@ capacity (field shapes are compile-time constants in Taichi), so a biped's resul
 not depend on the batch it shares, its slot in it, or the thread count.
 """
 
+import zlib
+
 import numpy as np
 import taichi as ti
 
@@ -36,29 +38,38 @@ from physics.solver import func_step as physics_step
 
 MAPPING_VELOCITY = 0
 MAPPING_SERVO = 1
-MAPPING_CODES = {"velocity": MAPPING_VELOCITY, "servo": MAPPING_SERVO}
+MAPPING_SPRING = 2
+MAPPING_CODES = {"velocity": MAPPING_VELOCITY, "servo": MAPPING_SERVO, "spring": MAPPING_SPRING}
 
 HEIGHT_COM = 0  # the height band applies to the whole body's centre of mass
 HEIGHT_BASE = 1  # ... to the centre of mass of the base body (hip or trunk)
 HEIGHT_CODES = {"com": HEIGHT_COM, "base": HEIGHT_BASE}
 
-END_TIME = 0  # ran the whole episode
+END_TIME = 0  # ran the whole episode (or, between launches, still running)
 END_LOW = 1  # COM fell below height_lo * h0
 END_HIGH = 2  # COM rose above height_hi * h0
 END_ERROR = 3  # physics error code (errno != 0)
 END_NAMES = {END_TIME: "time", END_LOW: "low", END_HIGH: "high", END_ERROR: "error"}
 
+# Physics steps per kernel launch: an episode is cut into launches of at most this many
+# steps (its state stays in the fields between them), so a signal (Ctrl-C, SIGTERM) is
+# handled within one launch and a replay can read the state after every step.
+LAUNCH_STEPS = 100
+
 
 @ti.data_oriented
 class EpisodeFields:
-    """Per-biped episode inputs and outputs (struct of arrays, ``[i_e]``).
+    """Per-biped episode state and outputs (struct of arrays, ``[i_e]``); they persist
+    between the launches of one episode.
 
     Attributes:
         adapt: [capacity] i32, 1 where the network's biases adapt (Eq. 4), else 0.
         distance: [capacity] f64, m, forward COM displacement at the last in-band pose.
         ended: [capacity] i32, one of END_TIME / END_LOW / END_HIGH / END_ERROR.
         steps: [capacity] i32, physics steps simulated.
-        height0: [capacity] f64, m, initial COM height along the ground normal.
+        height0: [capacity] f64, m, initial height (along the ground normal) of the point
+            the band checks.
+        forward0: [capacity] f64, m, initial COM position along the walking direction.
     """
 
     def __init__(self, capacity: int):
@@ -68,6 +79,78 @@ class EpisodeFields:
         self.ended = ti.field(ti.i32, capacity)
         self.steps = ti.field(ti.i32, capacity)
         self.height0 = ti.field(ti.f64, capacity)
+        self.forward0 = ti.field(ti.f64, capacity)
+
+
+@ti.data_oriented
+class EpisodeSettings:
+    """The episode's settings as 0-d fields, read by ``kernel_episode``: values, not
+    compile-time constants, so one compiled kernel serves every setting. Built once from a
+    config (``from_config``); ``set`` changes single values (the adaptation per call).
+
+    Attributes (0-d fields):
+        n_warmup: i32, network steps with the biped held (Sect. 6). n_steps: i32, physics
+            steps of an episode. net_steps: i32, network steps per physics step.
+        dt_net: f32, Euler step (network time units). coef: f32, Eq. 4's coefficient.
+        bias_limit: f32, clip of adapted biases (0 = none). noise_std: f32, node noise
+            (Fig. 2). rule: i32, ``ctrnn.settings.RULE_*``. seed: u32, noise seed.
+        mapping: i32, MAPPING_*. vmax: f64 rad/s. gain: f64 1/s (servo). stiffness: f64
+            N m/rad, damping: f64 N m s/rad, max_torque: f64 N m (spring).
+        height_lo, height_hi: f64, fractions of the initial height. height_ref: i32,
+            HEIGHT_*.
+    """
+
+    _I32 = ("n_warmup", "n_steps", "net_steps", "rule", "mapping", "height_ref")
+    _F32 = ("dt_net", "coef", "bias_limit", "noise_std")
+    _F64 = ("vmax", "gain", "stiffness", "damping", "max_torque", "height_lo", "height_hi")
+
+    def __init__(self, **values):
+        for name in self._I32:
+            setattr(self, name, ti.field(ti.i32, ()))
+        for name in self._F32:
+            setattr(self, name, ti.field(ti.f32, ()))
+        for name in self._F64:
+            setattr(self, name, ti.field(ti.f64, ()))
+        self.seed = ti.field(ti.u32, ())
+        self.set(**values)
+
+    def set(self, **values) -> None:
+        known = set(self._I32 + self._F32 + self._F64 + ("seed",))
+        for name, value in values.items():
+            if name not in known:
+                raise TypeError(f"EpisodeSettings has no setting {name!r}")
+            getattr(self, name)[None] = value
+
+    def value(self, name: str):
+        return getattr(self, name)[None]
+
+    @classmethod
+    def values_from_config(cls, cfg) -> dict:
+        """The settings of a config's ``[ctrnn]``, ``[coupling]``, ``[fitness]`` and
+        ``[physics]`` tables (the adaptation rule and coef come per ``evaluate`` call)."""
+        from ctrnn.settings import RULE_CODES
+
+        c, k, f, p = cfg.ctrnn, cfg.coupling, cfg.fitness, cfg.physics
+        return dict(
+            n_warmup=f.warmup_steps,
+            n_steps=int(round(f.episode / p.dt)),
+            net_steps=c.net_steps,
+            dt_net=c.dt,
+            coef=c.coef,
+            bias_limit=c.bias_range if c.clip_bias else 0.0,
+            noise_std=float(np.sqrt(c.noise_variance)),
+            rule=RULE_CODES[c.adaptation],
+            seed=int(cfg.experiment.seed) % 2**32,
+            mapping=MAPPING_CODES[k.mapping],
+            vmax=k.max_velocity,
+            gain=k.gain,
+            stiffness=k.stiffness,
+            damping=k.damping,
+            max_torque=p.motor_max_torque,
+            height_lo=f.height_lo,
+            height_hi=f.height_hi,
+            height_ref=HEIGHT_CODES[f.height_of],
+        )
 
 
 @ti.func
@@ -92,20 +175,43 @@ def func_height_point(state: ti.template(), i_e, com, height_ref):
 
 
 @ti.func
-def func_joint_command(model: ti.template(), state: ti.template(), i_e, out, mapping, vmax, gain):
-    """Target joint rates (rad/s) from neuron outputs ``out`` (ti.Vector(n), in (0, 1)).
+def func_joint_command(model: ti.template(), state: ti.template(), i_e, out, es: ti.template()):
+    """Joint commands from neuron outputs ``out`` (ti.Vector(n), in (0, 1)).
 
-    velocity: rate = vmax (2 o - 1); servo: rate = clamp(gain (lo + o (hi - lo) - q), +-vmax).
+    velocity: motor rate = vmax (2 o - 1); servo: target angle lo + o (hi - lo), motor rate
+    = clamp(gain (target - q), +-vmax); spring: the motor is off and the hinge is a torsional
+    spring-damper toward that target angle, torque = clamp(stiffness (target - q) - damping
+    qdot, +-max_torque) (Sect. 5: "simulated as torsional springs").
     """
+    mapping = es.mapping[None]
+    vmax = es.vmax[None]
+    nbd = ti.static(model.n_base_dofs)
     for i_j in ti.static(range(model.n_joints)):
         o = ti.cast(out[i_j], ti.f64)
         rate = vmax * (2.0 * o - 1.0)
-        if mapping == MAPPING_SERVO:
+        if mapping != MAPPING_VELOCITY:
             lo = model.joint_limit_lo[i_j]
             hi = model.joint_limit_hi[i_j]
-            target = lo + o * (hi - lo)
-            rate = ti.math.clamp(gain * (target - state.joint_q[i_e, i_j]), -vmax, vmax)
+            error = lo + o * (hi - lo) - state.joint_q[i_e, i_j]
+            rate = ti.math.clamp(es.gain[None] * error, -vmax, vmax)
+            if mapping == MAPPING_SPRING:
+                bound = es.max_torque[None]
+                torque = es.stiffness[None] * error - es.damping[None] * state.qvel[i_e, nbd + i_j]
+                state.joint_applied[i_e, i_j] = ti.math.clamp(torque, -bound, bound)
+                state.joint_max_torque[i_e, i_j] = 0.0
+                rate = 0.0
         state.joint_target_vel[i_e, i_j] = rate
+
+
+@ti.func
+def func_network_steps(y, bias, weight, rate, inp, es: ti.template(), adapt, net_id, step0):
+    """``es.net_steps`` CTRNN steps (numbered step0 ...) on register values."""
+    for k in range(es.net_steps[None]):
+        y, bias = ctrnn_kernels.func_step(
+            y, bias, weight, rate, inp, es.coef[None], es.bias_limit[None], es.noise_std[None],
+            adapt, es.rule[None], es.seed[None], net_id, ti.cast(step0 + k, ti.u32),
+        )  # fmt: skip
+    return y, bias
 
 
 @ti.kernel
@@ -115,48 +221,53 @@ def kernel_episode(
     params: ti.template(),
     net: ti.template(),
     ep: ti.template(),
+    es: ti.template(),
     n_envs: ti.i32,
-    n_warmup: ti.i32,
-    n_steps: ti.i32,
-    dt_net: ti.f32,
-    coef: ti.f32,
-    bias_limit: ti.f32,
-    noise_std: ti.f32,
-    rule: ti.i32,
-    seed: ti.u32,
-    mapping: ti.i32,
-    vmax: ti.f64,
-    gain: ti.f64,
-    height_lo: ti.f64,
-    height_hi: ti.f64,
-    height_ref: ti.i32,
+    begin: ti.i32,
+    t_begin: ti.i32,
+    t_end: ti.i32,
 ):
-    """Evaluate bipeds 0 .. n_envs-1 (see the module docstring); results in ``ep``."""
+    """Physics steps t_begin .. t_end-1 of bipeds 0 .. n_envs-1 (see the module docstring).
+
+    With begin = 1 the launch first runs the warm-up and records the initial pose; other
+    launches continue from the state left in the fields. Results in ``ep``.
+    """
     for i_e in range(n_envs):
-        y, bias, weight, rate, inp = ctrnn_kernels.func_load_network(net, i_e, dt_net)
+        y, bias, weight, rate, inp = ctrnn_kernels.func_load_network(net, i_e, es.dt_net[None])
         adapt = ep.adapt[i_e]
         net_id = net.net_id[i_e]
-        for t in range(n_warmup):
-            y, bias = ctrnn_kernels.func_step(
-                y, bias, weight, rate, inp, coef, bias_limit, noise_std, adapt, rule, seed,
-                net_id, ti.cast(t, ti.u32),
-            )  # fmt: skip
+        n_warmup = es.n_warmup[None]
+        net_steps = es.net_steps[None]
+        height_ref = es.height_ref[None]
         normal = params.plane_normal[None]
         forward = params.plane_tangent1[None]
-        func_forward_kinematics(model, state, i_e)
-        com0 = func_com(model, state, i_e)
-        h0 = func_height_point(state, i_e, com0, height_ref).dot(normal)
-        x0 = com0.dot(forward)
-        distance = ti.cast(0.0, ti.f64)
-        ended = END_TIME
-        n_done = 0
-        for t in range(n_steps):
-            y, bias = ctrnn_kernels.func_step(
-                y, bias, weight, rate, inp, coef, bias_limit, noise_std, adapt, rule, seed,
-                net_id, ti.cast(n_warmup + t, ti.u32),
-            )  # fmt: skip
+        if begin != 0:
+            for t in range(n_warmup):
+                y, bias = ctrnn_kernels.func_step(
+                    y, bias, weight, rate, inp, es.coef[None], es.bias_limit[None],
+                    es.noise_std[None], adapt, es.rule[None], es.seed[None], net_id,
+                    ti.cast(t, ti.u32),
+                )  # fmt: skip
+            func_forward_kinematics(model, state, i_e)
+            com0 = func_com(model, state, i_e)
+            ep.height0[i_e] = func_height_point(state, i_e, com0, height_ref).dot(normal)
+            ep.forward0[i_e] = com0.dot(forward)
+            ep.distance[i_e] = 0.0
+            ep.ended[i_e] = END_TIME
+            ep.steps[i_e] = 0
+        h0 = ep.height0[i_e]
+        x0 = ep.forward0[i_e]
+        distance = ep.distance[i_e]
+        ended = ep.ended[i_e]
+        n_done = ep.steps[i_e]
+        for t in range(t_begin, t_end):
+            if ended != END_TIME:
+                break
+            y, bias = func_network_steps(
+                y, bias, weight, rate, inp, es, adapt, net_id, n_warmup + t * net_steps
+            )
             out = ctrnn_kernels.func_sigmoid(y + bias)
-            func_joint_command(model, state, i_e, out, mapping, vmax, gain)
+            func_joint_command(model, state, i_e, out, es)
             physics_step(model, state, params, i_e)
             n_done += 1
             if state.errno[i_e] != 0:
@@ -165,19 +276,27 @@ def kernel_episode(
                 func_forward_kinematics(model, state, i_e)
                 com = func_com(model, state, i_e)
                 h = func_height_point(state, i_e, com, height_ref).dot(normal)
-                if h < height_lo * h0:
+                if h < es.height_lo[None] * h0:
                     ended = END_LOW
-                elif h > height_hi * h0:
+                elif h > es.height_hi[None] * h0:
                     ended = END_HIGH
                 else:
                     distance = com.dot(forward) - x0
-            if ended != END_TIME:
-                break
         ctrnn_kernels.func_store_network(net, i_e, y, bias)
         ep.distance[i_e] = distance
         ep.ended[i_e] = ended
         ep.steps[i_e] = n_done
-        ep.height0[i_e] = h0
+
+
+def genome_ids(weight, tau, bias0) -> np.ndarray:
+    """A noise key per network from its parameters (CRC-32 of their float32 bytes): the
+    node noise of a network depends on the network, not on its batch or slot, so a replay
+    or a re-evaluated elite sees the same noise. ``[B, ...] -> [B]`` uint32."""
+    rows = [
+        np.ascontiguousarray(np.concatenate([np.ravel(w), np.ravel(t), np.ravel(b)]), np.float32)
+        for w, t, b in zip(weight, tau, bias0, strict=True)
+    ]
+    return np.array([zlib.crc32(r.tobytes()) for r in rows], dtype=np.uint32)
 
 
 def build_biped(physics_cfg):
@@ -188,6 +307,7 @@ def build_biped(physics_cfg):
         density=physics_cfg.density,
         mass_scale=physics_cfg.mass_scale,
         motor_max_torque=physics_cfg.motor_max_torque,
+        joint_armature=physics_cfg.armature,
         foot_arc_deg=physics_cfg.foot_arc_deg,
         foot_segment_length=physics_cfg.foot_segment_length,
     )
@@ -203,42 +323,79 @@ class Evaluator:
         cfg: the ``runner.schema.Config`` (its ``physics``, ``ctrnn``, ``fitness`` and
             ``coupling`` tables are read).
         capacity: bipeds per launch; larger batches are split. Keep it fixed for a
-            process: every new capacity is a new compilation.
+            process: every new capacity is a new compilation. ``configure`` takes another
+            config of the same body structure without one.
     """
 
     def __init__(self, cfg, capacity: int):
         p = cfg.physics
-        self.cfg = cfg
         self.capacity = int(capacity)
         self.model = build_biped(p)
         self.n_neurons = self.model.n_joints
         self.model_fields = physics_api.ModelFields(self.model)
-        self.params = physics_api.SimParams(
-            p.dt,
-            -9.81,
-            p.slope_deg,
-            p.friction,
-            p.iterations,
-            physics_api.DEFAULT_BETA,
-            physics_api.DEFAULT_SLOP,
-            physics_api.DEFAULT_CFM,
-        )
+        self.params = physics_api.SimParams(*self._sim_values(p))
         self.state = physics_api.StateFields(self.model_fields, self.capacity, p.max_contacts)
         self.net = CTRNNFields(self.capacity, self.n_neurons)
         self.ep = EpisodeFields(self.capacity)
-        base_pos, base_quat, joint_q = self.model.standing_pose(p.slope_deg)
+        self.settings = EpisodeSettings(**EpisodeSettings.values_from_config(cfg))
+        self._set_physics(p, self.model)
+        self.cfg = cfg
+
+    @staticmethod
+    def _sim_values(p) -> tuple:
+        return (
+            p.dt,
+            physics_api.GRAVITY,
+            p.slope_deg,
+            p.friction,
+            p.iterations,
+            p.erp,
+            physics_api.DEFAULT_SLOP,
+            p.cfm,
+        )
+
+    def _set_physics(self, p, model) -> None:
+        self.physics_cfg = p
+        self.model = model
+        base_pos, base_quat, joint_q = model.standing_pose(p.slope_deg)
         cap = self.capacity
         self._pose = (
             np.tile(base_pos, (cap, 1)),
             np.tile(base_quat, (cap, 1)),
             np.tile(joint_q, (cap, 1)),
-            np.full((cap, self.model.n_joints), float(p.motor_max_torque)),
+            np.full((cap, model.n_joints), float(p.motor_max_torque)),
         )
+
+    def accepts(self, cfg) -> bool:
+        """Whether ``configure(cfg)`` can reuse this evaluator's compiled kernels: the
+        same body structure (``physics.api.ModelFields.structure``) and contact capacity."""
+        p = cfg.physics
+        if p == self.physics_cfg:
+            return True
+        if p.max_contacts != self.physics_cfg.max_contacts:
+            return False
+        mf = self.model_fields
+        return mf.structure(build_biped(p)) == mf.structure(mf.model)
+
+    def configure(self, cfg) -> None:
+        """Take ``cfg``'s settings: episode, network, coupling and fitness, and a
+        ``[physics]`` table of the same body structure (masses, sole, slope, armature,
+        contact softness are values in fields: no recompile). ValueError otherwise."""
+        p = cfg.physics
+        if p != self.physics_cfg:
+            if not self.accepts(cfg):
+                raise ValueError("the evaluator was built for another body structure")
+            model = build_biped(p)
+            self.model_fields.assign(model)
+            self.params.set(*self._sim_values(p))
+            self._set_physics(p, model)
+        self.cfg = cfg
+        self.settings.set(**EpisodeSettings.values_from_config(cfg))
 
     @property
     def n_steps(self) -> int:
         """Physics steps of an episode: episode / physics.dt (800 for 8 s at 0.01 s)."""
-        return int(round(self.cfg.fitness.episode / self.cfg.physics.dt))
+        return int(self.settings.value("n_steps"))
 
     def evaluate(self, weight, tau, bias0, adapt, rule: int, coef: float, bias_limit: float):
         """Run the episodes of a batch of networks.
@@ -258,10 +415,13 @@ class Evaluator:
         out = {k: [] for k in ("distance", "ended", "steps", "errno")}
         for lo in range(0, n_total, self.capacity):
             hi = min(lo + self.capacity, n_total)
-            chunk = self._run_chunk(
+            self.start(
                 weight[lo:hi], tau[lo:hi], bias0[lo:hi], adapt[lo:hi], rule, coef, bias_limit
             )
-            for k, v in chunk.items():
+            t = 0
+            while t < self.n_steps:
+                t = self.advance(t, min(t + LAUNCH_STEPS, self.n_steps))
+            for k, v in self.result().items():
                 out[k].append(v)
         return {k: np.concatenate(v) for k, v in out.items()}
 
@@ -270,16 +430,23 @@ class Evaluator:
         pad = np.full((self.capacity - len(a),) + a.shape[1:], fill, dtype=np.float64)
         return np.concatenate([np.asarray(a, dtype=np.float64), pad])
 
-    def _run_chunk(self, weight, tau, bias0, adapt, rule, coef, bias_limit) -> dict:
+    def start(self, weight, tau, bias0, adapt, rule, coef, bias_limit) -> None:
+        """Load a batch (at most ``capacity`` networks) and reset the bipeds; then
+        ``advance`` runs the warm-up and the steps."""
         b = len(weight)
+        if b > self.capacity:
+            raise ValueError(f"{b} networks exceed the capacity {self.capacity}")
+        self._batch = b
         n = self.n_neurons
-        c = self.cfg
+        self.settings.set(rule=rule, coef=coef, bias_limit=bias_limit)
         self.net.synapse_weight.from_numpy(self._pad(weight, 0.0).astype(np.float32))
         self.net.neuron_tau.from_numpy(self._pad(tau, 1.0).astype(np.float32))
         self.net.neuron_bias.from_numpy(self._pad(bias0, 0.0).astype(np.float32))
         self.net.neuron_y.from_numpy(np.zeros((self.capacity, n), np.float32))
         self.net.neuron_input.from_numpy(np.zeros((self.capacity, n), np.float32))
-        self.net.net_id.from_numpy(np.arange(self.capacity, dtype=np.uint32))
+        ids = np.zeros(self.capacity, dtype=np.uint32)
+        ids[:b] = genome_ids(weight, tau, bias0)
+        self.net.net_id.from_numpy(ids)
         self.ep.adapt.from_numpy(self._pad(adapt, 0).astype(np.int32))
         physics_api.kernel_clear(self.state)
         base_pos, base_quat, joint_q, max_torque = self._pose
@@ -287,28 +454,29 @@ class Evaluator:
         self.state.base_quat.from_numpy(base_quat)
         self.state.joint_q.from_numpy(joint_q)
         self.state.joint_max_torque.from_numpy(max_torque)
+
+    def advance(self, t_begin: int, t_end: int, begin: bool | None = None) -> int:
+        """Physics steps t_begin .. t_end-1 of the loaded batch, after the warm-up when
+        ``begin`` (default: t_begin == 0). Returns t_end."""
+        if begin is None:
+            begin = t_begin == 0
         kernel_episode(
             self.model_fields,
             self.state,
             self.params,
             self.net,
             self.ep,
-            b,
-            c.fitness.warmup_steps,
-            self.n_steps,
-            c.ctrnn.dt,
-            coef,
-            bias_limit,
-            0.0,
-            rule,
-            0,
-            MAPPING_CODES[c.coupling.mapping],
-            c.coupling.max_velocity,
-            c.coupling.gain,
-            c.fitness.height_lo,
-            c.fitness.height_hi,
-            HEIGHT_CODES[c.fitness.height_of],
+            self.settings,
+            self._batch,
+            int(begin),
+            t_begin,
+            t_end,
         )
+        return t_end
+
+    def result(self) -> dict:
+        """The loaded batch's episode results so far (see ``evaluate``)."""
+        b = self._batch
         return {
             "distance": self.ep.distance.to_numpy()[:b],
             "ended": self.ep.ended.to_numpy()[:b],

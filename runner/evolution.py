@@ -123,10 +123,8 @@ class Evolution:
         evo = cfg.evolution
         self.runs = expand_runs(cfg)
         self.n_neurons = cfg.ctrnn.n_neurons
-        if evaluator is not None and evaluator.cfg.physics != cfg.physics:
-            raise ValueError("the evaluator was built for another [physics] table")
         self.evaluator = evaluator or Evaluator(cfg, evo.batch_bipeds)
-        self.evaluator.cfg = cfg  # episode, coupling and fitness settings of this config
+        self.evaluator.configure(cfg)  # episode, coupling and fitness settings of this config
         self.ga_params = {
             s: ga.GAParams.from_config(evo, genome.get_strategy(s).n_genes(self.n_neurons))
             for s in evo.strategies

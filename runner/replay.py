@@ -99,35 +99,10 @@ def replay_config(
     """The run's config with the replay's changes (``runner.config.ConfigError`` if bad)."""
     from runner.schema import load_config
 
-    sets = []
-    for key, value in (
-        ("physics.mass_scale", mass_scale),
-        ("physics.slope_deg", slope_deg),
-        ("fitness.episode", seconds),
-    ):
-        if value is not None:
-            sets.append(f"{key}={float(value)!r}")
     path = Path(run_dir) / "config.toml"
     if not path.is_file():
         raise saved.MissingData(f"{path}: missing")
-    return load_config(path, sets)
-
-
-def _evaluator_class():
-    from runner.episode import Evaluator
-
-    class FrameEvaluator(Evaluator):
-        """The evaluator with a settable episode length (in physics steps)."""
-
-        steps_override: int | None = None
-
-        @property
-        def n_steps(self) -> int:
-            if self.steps_override is not None:
-                return self.steps_override
-            return super().n_steps
-
-    return FrameEvaluator
+    return load_config(path, _overrides(mass_scale, slope_deg, seconds))
 
 
 def _args(cfg, champ: Champion) -> tuple:
@@ -151,16 +126,17 @@ _EVALUATORS: dict = {}
 
 def make_evaluator(cfg):
     """An evaluator of the evolution's own capacity (``evolution.batch_bipeds``:
-    a biped's episode does not depend on its batch). One per ``[physics]`` table
-    and capacity is kept for the process, since each new one compiles the kernel
-    anew; like ``runner.evolution.Evolution``, it takes this ``cfg``'s episode,
-    coupling and fitness settings."""
-    key = (cfg.physics, cfg.evolution.batch_bipeds)
-    evaluator = _EVALUATORS.get(key)
+    a biped's episode does not depend on its batch). One per body structure and
+    capacity is kept for the process (``Evaluator.accepts``: another mass, sole or slope
+    is a change of values, not a recompile); it takes this ``cfg``'s settings."""
+    from runner.episode import Evaluator
+
+    capacity = cfg.evolution.batch_bipeds
+    evaluator = next((e for e in _EVALUATORS.get(capacity, []) if e.accepts(cfg)), None)
     if evaluator is None:
-        evaluator = _EVALUATORS[key] = _evaluator_class()(cfg, cfg.evolution.batch_bipeds)
-    evaluator.cfg = cfg
-    evaluator.steps_override = None
+        evaluator = Evaluator(cfg, capacity)
+        _EVALUATORS.setdefault(capacity, []).append(evaluator)
+    evaluator.configure(cfg)
     return evaluator
 
 
@@ -233,33 +209,30 @@ def _sigmoid(x: np.ndarray) -> np.ndarray:
 
 
 def frames(cfg, champ: Champion, evaluator):
-    """The episode as a ``BipedTrajectory``: frame t is the kernel's state after
-    an episode of t steps (t = 0 .. steps run)."""
+    """The episode as a ``BipedTrajectory``: frame t is the kernel's state after t physics
+    steps (t = 0 .. steps run), read between launches of one step each (O(T))."""
+    from runner.episode import END_TIME
     from runner.trajectory import BipedTrajectory, mat_to_quat
 
     model = evaluator.model
-    args = _args(cfg, champ)
     mass = model.body_mass
-    evaluator.steps_override = None
-    n_total = evaluator.n_steps
     out = {k: [] for k in ("pos", "quat", "com", "act", "q", "cpos", "ccount")}
     buf = _FrameBuffers(model, evaluator)
-    try:
-        for t in range(n_total + 1):
-            evaluator.steps_override = t
-            result = evaluator.evaluate(*args)
-            buf.read(evaluator)
-            if int(result["steps"][0]) < t:  # the episode ended before step t
-                break
-            out["pos"].append(buf.pos.copy())
-            out["quat"].append(mat_to_quat(buf.rot))
-            out["com"].append((buf.com * mass[:, None]).sum(0) / mass.sum())
-            out["act"].append(_sigmoid(buf.y + buf.bias))
-            out["q"].append(buf.q[: model.n_joints].copy())
-            out["cpos"].append(buf.cpos.copy())
-            out["ccount"].append(int(buf.count[0]) if t else 0)
-    finally:
-        evaluator.steps_override = None
+    evaluator.start(*_args(cfg, champ))
+    evaluator.advance(0, 0, begin=True)  # the warm-up: frame 0
+    for t in range(evaluator.n_steps + 1):
+        if t:
+            evaluator.advance(t - 1, t, begin=False)
+            if int(evaluator.ep.ended[0]) != END_TIME and int(evaluator.ep.steps[0]) < t:
+                break  # the episode ended before step t
+        buf.read(evaluator)
+        out["pos"].append(buf.pos.copy())
+        out["quat"].append(mat_to_quat(buf.rot))
+        out["com"].append((buf.com * mass[:, None]).sum(0) / mass.sum())
+        out["act"].append(_sigmoid(buf.y + buf.bias))
+        out["q"].append(buf.q[: model.n_joints].copy())
+        out["cpos"].append(buf.cpos.copy())
+        out["ccount"].append(int(buf.count[0]) if t else 0)
     return BipedTrajectory(
         body_pos=np.array(out["pos"]),
         body_quat=np.array(out["quat"]),
@@ -272,8 +245,133 @@ def frames(cfg, champ: Champion, evaluator):
     )
 
 
+def gait_of(cfg, champ: Champion, evaluator, ended: int | None = None, traj=None) -> dict:
+    """The champion's gait (``runner.gait.measure``) and its class, from its replayed
+    frames (``traj``, or re-simulated)."""
+    from runner import gait
+    from runner.episode import END_NAMES, END_TIME
+
+    if traj is None:
+        traj = frames(cfg, champ, evaluator)
+    if ended is None:
+        ended = int(evaluator.ep.ended[0])
+    a = cfg.analysis
+    out = gait.measure(
+        traj,
+        evaluator.model,
+        dt=cfg.physics.dt,
+        slope_deg=cfg.physics.slope_deg,
+        in_band_whole=ended == END_TIME,
+    )
+    out["ended"] = END_NAMES[ended]
+    out["gait_class"] = gait.classify(
+        out,
+        walker_distance=a.walker_distance,
+        walker_steps=a.walker_steps,
+        lunge_distance=a.lunge_distance,
+    )
+    return out
+
+
+CHAMPION_TABLE = "champion"
+
+
+def champion_toml(cfg, champ: Champion, gait: dict | None = None, header: str = "") -> str:
+    """A champion file: the resolved config of its run plus a ``[champion]`` table (its
+    decoded network and, when given, the gait it was committed with)."""
+    from runner.config import _toml_value
+    from runner.schema import dump_config
+
+    lines = [f"# {line}".rstrip() for line in header.splitlines()]
+    lines += [dump_config(cfg).rstrip(), "", f"[{CHAMPION_TABLE}]"]
+    weight = champ.weight[0] if champ.weight.ndim == 3 else champ.weight
+    values = {
+        "key": champ.key,
+        "strategy": champ.strategy,
+        "replicate": champ.replicate,
+        "seed": champ.seed,
+        "fitness": float(champ.fitness),
+        "weight": [[float(x) for x in row] for row in weight],
+        "tau": [float(x) for x in np.ravel(champ.tau)],
+        "bias0": [float(x) for x in np.ravel(champ.bias0)],
+    }
+    for k, v in values.items():
+        lines.append(f"{k} = {_toml_value(v)}")
+    if gait:
+        lines += ["", f"[{CHAMPION_TABLE}.gait]"]
+        for k, v in gait.items():
+            if v is not None:
+                lines.append(f"{k} = {_toml_value(v)}")
+    return "\n".join(lines) + "\n"
+
+
+def load_champion_file(path: str | Path, sets=()) -> tuple:
+    """(config, Champion, committed gait or {}) of a champion file (``champion_toml``);
+    ``ConfigError`` for a bad file, with its name and key."""
+    from runner import config as _config
+    from runner.schema import Config
+    from runner.toml_locate import Source
+
+    path = Path(path)
+    raw, text = _config.read_toml(path)
+    table = raw.pop(CHAMPION_TABLE, None)
+    if not isinstance(table, dict):
+        raise _config.ConfigError([f"{path}: {CHAMPION_TABLE}: missing (not a champion file)"])
+    try:
+        champ = Champion(
+            key=str(table["key"]),
+            strategy=str(table["strategy"]),
+            replicate=int(table["replicate"]),
+            seed=int(table["seed"]),
+            fitness=float(table["fitness"]),
+            weight=np.asarray(table["weight"], dtype=np.float64),
+            tau=np.asarray(table["tau"], dtype=np.float64),
+            bias0=np.asarray(table["bias0"], dtype=np.float64),
+        )
+    except KeyError as e:
+        raise _config.ConfigError([f"{path}: {CHAMPION_TABLE}.{e.args[0]}: missing"]) from None
+    except (TypeError, ValueError) as e:
+        raise _config.ConfigError([f"{path}: {CHAMPION_TABLE}: {e}"]) from None
+    raw, overridden, errors = _config.apply_overrides(raw, list(sets))
+    cfg = _config.build(Config, raw, Source(str(path), text, overridden))
+    if errors:
+        raise _config.ConfigError(errors)
+    n = cfg.ctrnn.n_neurons
+    if champ.weight.shape != (n, n) or champ.tau.shape != (n,) or champ.bias0.shape != (n,):
+        raise _config.ConfigError(
+            [f"{path}: {CHAMPION_TABLE}: weight, tau and bias0 must fit ctrnn.n_neurons = {n}"]
+        )
+    return cfg, champ, dict(table.get("gait", {}))
+
+
+def _overrides(mass_scale, slope_deg, seconds) -> list[str]:
+    sets = []
+    for key, value in (
+        ("physics.mass_scale", mass_scale),
+        ("physics.slope_deg", slope_deg),
+        ("fitness.episode", seconds),
+    ):
+        if value is not None:
+            sets.append(f"{key}={float(value)!r}")
+    return sets
+
+
+def _outputs(source: Path, name: str, out, is_file: bool) -> tuple[Path, Path]:
+    """(rrd path, gait.json path): ``out`` ending in .rrd -> it and ``<stem>.gait.json``
+    beside it; ``out`` a directory -> ``DIR/<name>.rrd`` and ``DIR/gait.json``; no
+    ``out`` -> ``replays/<name>.rrd`` in the run directory (``runs/replay-<stem>/`` for a
+    champion file)."""
+    if out is not None and str(out).endswith(".rrd"):
+        rrd = Path(out)
+        return rrd, rrd.with_name(f"{rrd.stem}.gait.json")
+    if out is None:
+        folder = Path("runs") / f"replay-{source.stem}" if is_file else source / REPLAYS
+        return folder / f"{name}.rrd", folder / f"{name}.gait.json"
+    return Path(out) / f"{name}.rrd", Path(out) / "gait.json"
+
+
 def replay(
-    run_dir: str | Path,
+    source: str | Path,
     strategy: str | None = None,
     run: int | None = None,
     rank: int = 0,
@@ -283,15 +381,21 @@ def replay(
     out: str | Path | None = None,
     record_frames: bool = True,
 ) -> dict:
-    """Re-simulate a champion; write ``replays/<name>.rrd`` (or ``out``) and its
-    trajectory ``.npz``. Returns what was done (fitness replayed and recorded)."""
+    """Re-simulate a champion of a run directory (``select``) or of a champion file
+    (``source`` a ``.toml``); write its ``.rrd``, trajectory ``.npz`` and ``gait.json``
+    (``_outputs``). Returns what was done (fitness replayed and recorded, the gait)."""
     from runner import recording, trajectory
     from runner.rundir import RunDir
 
-    run_dir = Path(run_dir)
-    champ = select(run_dir, strategy, run, rank)
-    cfg = replay_config(run_dir, mass_scale, slope_deg, seconds)
-    changed = any(v is not None for v in (mass_scale, slope_deg, seconds))
+    source = Path(source)
+    is_file = source.is_file()
+    sets = _overrides(mass_scale, slope_deg, seconds)
+    if is_file:
+        cfg, champ, _ = load_champion_file(source, sets)
+    else:
+        champ = select(source, strategy, run, rank)
+        cfg = replay_config(source, mass_scale, slope_deg, seconds)
+    changed = bool(sets)
     evaluator = make_evaluator(cfg)
     fitness, result = evaluate(cfg, champ, evaluator)
     info = {
@@ -311,18 +415,24 @@ def replay(
     if not record_frames:
         return info
     traj = frames(cfg, champ, evaluator)
+    gait = gait_of(cfg, champ, evaluator, int(result["ended"][0]), traj)
     name = champ.key + _suffix(mass_scale, slope_deg, seconds)
-    rrd = Path(out) if out else run_dir / REPLAYS / f"{name}.rrd"
+    rrd, gait_path = _outputs(source, name, out, is_file)
     same = "" if changed else f", bit-identical: {fitness == champ.fitness}"
     text = (
         f"# {champ.key}\n\nfitness {fitness:.4f} m (recorded during evolution: "
-        f"{champ.fitness:.4f} m){same}"
+        f"{champ.fitness:.4f} m){same}; gait: {gait['gait_class']}, "
+        f"{gait['steps_left']} + {gait['steps_right']} steps"
         f"\n\nbiped {cfg.physics.biped}, mass x{cfg.physics.mass_scale:g}, slope "
         f"{cfg.physics.slope_deg:g} deg, {cfg.fitness.episode:g} s, coef {cfg.ctrnn.coef:g}\n"
     )
     recording.write_replay(rrd, evaluator.model, traj, cfg.physics.slope_deg, name, info=text)
     trajectory.save(RunDir(rrd.parent), f"{rrd.stem}.npz", evaluator.model, traj, **info)
-    info.update(rrd=str(rrd), npz=str(rrd.with_suffix(".npz")), frames=traj.n_steps)
+    RunDir(gait_path.parent).write_json(gait_path.name, {"champion": champ.key, **gait})
+    info.update(
+        rrd=str(rrd), npz=str(rrd.with_suffix(".npz")), gait_json=str(gait_path),
+        frames=traj.n_steps, gait=gait,
+    )  # fmt: skip
     return info
 
 

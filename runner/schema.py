@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from physics import api as _physics_api
 from runner import config as _config
 from runner import config_sweep
 from runner.config import meta
@@ -37,6 +38,13 @@ class Experiment:
         metadata=meta(doc="run name, used for the run directory (default: the TOML file's stem)"),
     )
     seed: int = field(default=0, metadata=meta(doc="experiment seed; runs derive theirs", ge=0))
+    profile: str = field(
+        default="",
+        metadata=meta(
+            doc="a named reading laid over this file before --set (runner/profiles.py): "
+            "experiments/profiles/<profile>.toml, e.g. walkable; empty: none"
+        ),
+    )
     threads: int = field(default=0, metadata=meta(doc="CPU threads for Taichi, 0 = all", ge=0))
     sweep_zip: tuple[tuple[str, ...], ...] = field(
         default=(),
@@ -96,6 +104,15 @@ class CTRNN:
     clip_bias: bool = field(default=False, metadata=meta(doc="clip adapted biases to +-bias_range"))
     noise_variance: float = field(
         default=0.0, metadata=meta(doc="variance of Gaussian node noise per step", ge=0)
+    )
+    net_steps: int = field(
+        default=1,
+        metadata=meta(
+            doc="network (Euler) steps per physics step in the evolution's episodes (Sect. 6 "
+            "gives one iteration each; 2 runs the rhythm twice as fast against the body)",
+            ge=1,
+            le=10,
+        ),
     )
 
     @property
@@ -249,6 +266,32 @@ class Physics:
         ),
     )
     dt: float = field(default=0.01, metadata=meta(doc="physics time step", unit="s", gt=0))
+    armature: float = field(
+        default=_physics_api.DEFAULT_ARMATURE,
+        metadata=meta(
+            doc="rotor inertia added to every actuated hinge (MuJoCo's armature; ODE has none)",
+            unit="kg m^2",
+            ge=0,
+        ),
+    )
+    erp: float = field(
+        default=_physics_api.DEFAULT_BETA,
+        metadata=meta(
+            doc="fraction of a contact's penetration (or a limit's overshoot) removed per step "
+            "(Baumgarte; ODE's ERP)",
+            gt=0,
+            le=1,
+        ),
+    )
+    cfm: float = field(
+        default=_physics_api.DEFAULT_CFM,
+        metadata=meta(
+            doc="constraint force mixing added to every constraint row's effective mass "
+            "(softer contacts, limits and motors as it grows; ODE's CFM, relative here)",
+            ge=0,
+            le=1,
+        ),
+    )
     iterations: int = field(
         default=20, metadata=meta(doc="projected Gauss-Seidel sweeps per step", ge=1)
     )
@@ -367,11 +410,13 @@ class Fitness:
 class Coupling:
     """Neuron outputs to joint motors, one neuron per joint (Sect. 5, Fig. 4)."""
 
-    mapping: Literal["velocity", "servo"] = field(
+    mapping: Literal["velocity", "servo", "spring"] = field(
         default="servo",
         metadata=meta(
             doc="velocity: target rate = max_velocity (2 o - 1); servo: target angle "
-            "lo + o (hi - lo), rate = gain (target - q) clamped to +-max_velocity"
+            "lo + o (hi - lo), rate = gain (target - q) clamped to +-max_velocity; spring: "
+            "a torsional spring-damper toward that target angle (stiffness, damping), torque "
+            "bounded by physics.motor_max_torque"
         ),
     )
     max_velocity: float = field(
@@ -379,6 +424,14 @@ class Coupling:
     )
     gain: float = field(
         default=10.0, metadata=meta(doc="servo gain (mapping = servo)", unit="1/s", gt=0)
+    )
+    stiffness: float = field(
+        default=20.0,
+        metadata=meta(doc="spring stiffness (mapping = spring)", unit="N m/rad", gt=0),
+    )
+    damping: float = field(
+        default=0.5,
+        metadata=meta(doc="spring damping (mapping = spring)", unit="N m s/rad", ge=0),
     )
 
 
@@ -391,10 +444,23 @@ class Analysis:
         metadata=meta(doc="the paper's claim this run tests (cpg report); empty: none"),
     )
     walker_distance: float = field(
-        default=1.0,
+        default=2.0,
         metadata=meta(
-            doc="a champion is a stable walker when its episode runs all of fitness.episode "
-            "inside the height band and walks at least this far",
+            doc="a champion is a walker when its episode runs all of fitness.episode inside "
+            "the height band, with walker_steps alternating steps, and walks at least this far",
+            unit="m",
+            ge=0,
+        ),
+    )
+    walker_steps: int = field(
+        default=6,
+        metadata=meta(doc="alternating steps (touchdowns) a walker needs (runner.gait)", ge=1),
+    )
+    lunge_distance: float = field(
+        default=0.25,
+        metadata=meta(
+            doc="an episode ended early by the band after at least this far is a lunger, "
+            "short of it a faller",
             unit="m",
             ge=0,
         ),
@@ -526,8 +592,12 @@ def _default_name(raw: dict, path: Path) -> None:
 
 
 def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Config:
-    """Load and validate an experiment TOML file (raises ``ConfigError``)."""
-    return _config.load(path, Config, overrides, prepare=_default_name)
+    """Load and validate an experiment TOML file (raises ``ConfigError``); its
+    ``experiment.profile`` (or ``--set experiment.profile=NAME``) is laid over it first
+    (``runner.profiles``)."""
+    from runner import profiles
+
+    return _config.load(path, Config, overrides, prepare=_default_name, layer=profiles.apply)
 
 
 def dump_config(cfg: Config) -> str:

@@ -33,13 +33,14 @@ EXPERIMENTS: dict[str, str | Experiment] = {
     "oscillation_census": "runner.experiments.census:run",
     "table2_strategies": "runner.experiments.table2:run",
     "paper_evolution": "runner.experiments.paper:run",
+    "walkers_screen": "runner.experiments.screen:run",
 }
 
 # Kinds that take a sweep (a list of values where one is expected; runner.config_sweep):
 # they run every point (runner.sweep). The others run one configuration.
-SWEEP_KINDS: tuple[str, ...] = ("paper_evolution",)
+SWEEP_KINDS: tuple[str, ...] = ("paper_evolution", "walkers_screen")
 # Kinds that evolve controllers for a body: one CTRNN neuron per actuated joint.
-EVOLUTION_KINDS: tuple[str, ...] = ("table2_strategies", "paper_evolution")
+EVOLUTION_KINDS: tuple[str, ...] = ("table2_strategies", "paper_evolution", "walkers_screen")
 
 
 def resolve(kind: str) -> Experiment:

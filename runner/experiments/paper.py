@@ -32,9 +32,19 @@ from __future__ import annotations
 import numpy as np
 
 import ctrnn
-from runner import analysis, figures, figures_evolution, genome, replay, saved, sweep, trajectory
+from runner import (
+    analysis,
+    figures,
+    figures_evolution,
+    gait,
+    genome,
+    replay,
+    saved,
+    sweep,
+    trajectory,
+)
 from runner.config_sweep import dirname
-from runner.episode import END_NAMES, END_TIME
+from runner.episode import END_NAMES
 from runner.evolution import Evolution, expand_runs
 from runner.experiments import networks, table2
 
@@ -92,7 +102,8 @@ def champion_measures(cfg, run_dir, run_spec, evaluator) -> dict:
     champ = replay.select(run_dir, run_spec.strategy, run_spec.replicate)
     fitness, result = replay.evaluate(cfg, champ, evaluator)
     ended = int(result["ended"][0])
-    walker = ended == END_TIME and fitness >= cfg.analysis.walker_distance
+    gait = replay.gait_of(cfg, champ, evaluator, ended)
+    walker = gait["gait_class"] == "walker"
     outputs = open_loop_outputs(cfg, champ, evaluator.n_steps)
     groups = _groups(evaluator.model)
     hz = 1.0 / cfg.physics.dt  # iterations per second
@@ -109,6 +120,8 @@ def champion_measures(cfg, run_dir, run_spec, evaluator) -> dict:
         "ended": END_NAMES[ended],
         "steps": int(result["steps"][0]),
         "walker": bool(walker),
+        "gait_class": gait["gait_class"],
+        "gait": gait,
         "hip": {**hip, "frequency_hz": hip["frequency"] * hz},
         "knee": None if knee is None else {**knee, "frequency_hz": knee["frequency"] * hz},
     }
@@ -193,6 +206,11 @@ def point_row(res: dict) -> list[dict]:
             average_mean=s["average_mean"],
             average_std=s["average_std"],
             walkers=sum(c["walker"] for c in champs),
+            **{
+                f"{k}s": v
+                for k, v in gait.counts([c["gait_class"] for c in champs]).items()
+                if k != "walker"
+            },
             rhythmic=len(hip),
             hip_period_mean=hip_period_mean,
             hip_period_std=hip_period_std,
@@ -201,6 +219,7 @@ def point_row(res: dict) -> list[dict]:
             champion=best["key"],
             champion_fitness=best["fitness"],
             champion_ended=best["ended"],
+            champion_gait=best["gait_class"],
             champion_hip_period=best["hip"]["period"],
             champion_hip_cycle=best["hip"]["cycle_period"],
         )
@@ -220,7 +239,9 @@ def write_tables(rundir, cfg, results: list[dict]) -> list[dict]:
     rows = [row for res in results for row in point_row(res)]
     rundir.write_csv("tables/points.csv", rows)
     champs = [
-        {"point": res["label"], **{k: v for k, v in c.items() if k not in ("hip", "knee")},
+        {"point": res["label"],
+         **{k: v for k, v in c.items() if k not in ("hip", "knee", "gait")},
+         **{f"gait_{k}": v for k, v in c["gait"].items() if k not in ("gait_class", "ended")},
          "hip_period": c["hip"]["period"], "hip_hz": c["hip"]["frequency_hz"],
          "hip_share": c["hip"]["share"], "hip_cycle": c["hip"]["cycle_period"],
          "knee_hz": c["knee"]["frequency_hz"] if c["knee"] else float("nan")}
@@ -233,21 +254,26 @@ def write_tables(rundir, cfg, results: list[dict]) -> list[dict]:
         "",
         f"{evo.runs} runs x {evo.population} individuals x {evo.generations} generations per "
         f"point and strategy; fitness = distance walked in {cfg.fitness.episode:g} s (m), "
-        "mean ± sd over runs at the last generation. Walkers: champions that ran the whole "
-        f"episode in the height band and walked >= {cfg.analysis.walker_distance:g} m. "
+        "mean ± sd over runs at the last generation. Gait classes of the runs' champions "
+        "(runner.gait): walkers ran the whole episode in the height band with "
+        f">= {cfg.analysis.walker_steps} alternating steps and walked >= "
+        f"{cfg.analysis.walker_distance:g} m; shufflers stayed in the band short of that; "
+        "lungers and fallers left it (>= or < "
+        f"{cfg.analysis.lunge_distance:g} m). "
         "Periods in network iterations (one per physics step), frequencies in Hz.",
         "",
-        "| point | strategy | best | average | walkers | hip period | hip Hz | knee Hz "
-        "| champion (fitness, end, hip period) |",
+        "| point | strategy | best | average | walker / shuffler / lunger / faller | hip period "
+        "| hip Hz | knee Hz | champion (fitness, gait, hip period) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['point'] or '-'} | {r['strategy']} | {_fmt(r['best_mean'])} ± "
             f"{_fmt(r['best_std'])} | {_fmt(r['average_mean'])} ± {_fmt(r['average_std'])} "
-            f"| {r['walkers']}/{r['runs']} | {_fmt(r['hip_period_mean'], 1)} "
+            f"| {r['walkers']} / {r['shufflers']} / {r['lungers']} / {r['fallers']} "
+            f"| {_fmt(r['hip_period_mean'], 1)} "
             f"| {_fmt(r['hip_hz_mean'], 2)} | {_fmt(r['knee_hz_mean'], 2)} "
-            f"| {r['champion']} ({_fmt(r['champion_fitness'])} m, {r['champion_ended']}, "
+            f"| {r['champion']} ({_fmt(r['champion_fitness'])} m, {r['champion_gait']}, "
             f"{_fmt(r['champion_hip_period'], 1)}) |"
         )
     rundir.write_text("tables/points.md", "\n".join(lines) + "\n")

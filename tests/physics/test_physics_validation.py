@@ -231,3 +231,18 @@ def test_motor_torque_bounded(simple):
         worst = max(worst, np.abs(simple.joint_torque()).max())
     assert worst <= 20.0 * (1 + _TOL_TORQUE)
     assert worst > 19.0  # the bound was reached, so the check means something
+
+
+def test_applied_torque_accelerates_pendulum(pendulum):
+    # From rest at the bottom (no gravity torque), one step of an applied hinge torque
+    # gives qvel = dt tau / I exactly (semi-implicit Euler): the spring actuator's input.
+    m = pendulum.model_np
+    mass, r, length = m.body_mass[1], m.geom_size[1, 0], 1.0
+    inertia = 0.4 * mass * r * r + mass * length * length
+    tau = 0.3
+    pendulum.reset(joint_q=[0.0])
+    pendulum.set_applied(np.full((pendulum.n_envs, 1), tau))
+    pendulum.step(1)
+    pendulum.set_applied(np.zeros((pendulum.n_envs, 1)))
+    np.testing.assert_allclose(pendulum.joint_vel()[:, 0], 0.001 * tau / inertia, rtol=1e-9)
+    pendulum.reset()  # reset() clears the applied torque for the other tests

@@ -128,11 +128,11 @@ def test_height_band_of_the_base_body(toy):
     ends by the band, while the COM reading ends some (test above)."""
     cfg, ev = toy
     base = dataclasses.replace(cfg, fitness=dataclasses.replace(cfg.fitness, height_of="base"))
-    ev.cfg = base
+    ev.configure(base)
     try:
         res = _evaluate(ev, _networks(20), np.arange(20))
     finally:
-        ev.cfg = cfg
+        ev.configure(cfg)
     assert set(res["ended"]) <= {END_TIME, END_ERROR}
     assert np.all(res["steps"][res["ended"] == END_TIME] == ev.n_steps)
 
@@ -273,3 +273,87 @@ def test_ctrl_c_and_sigkill_then_cpg_resume_is_bit_identical(toy, tmp_path):
     assert (out / "results.json").is_file()
     previous = json.loads((out / "manifest.json").read_text())["previous_manifests"]
     assert [m["status"] for m in previous] == ["interrupted", "running"]  # Ctrl-C, SIGKILL
+
+
+def _with(cfg, **tables):
+    """``cfg`` with some of its tables' fields replaced: ``_with(cfg, ctrnn={"coef": 0.1})``."""
+    return dataclasses.replace(
+        cfg, **{t: dataclasses.replace(getattr(cfg, t), **v) for t, v in tables.items()}
+    )
+
+
+def _under(ev, cfg, nets, index):
+    """Results of ``nets[index]`` under ``cfg`` on the shared evaluator (restored after)."""
+    base = ev.cfg
+    ev.configure(cfg)
+    try:
+        return _evaluate(ev, nets, index)
+    finally:
+        ev.configure(base)
+
+
+def test_launch_length_does_not_change_results(toy, monkeypatch):
+    """An episode cut into launches of 7 steps equals one of 100-step launches, bit for bit
+    (the state between launches lives in the fields)."""
+    from runner import episode
+
+    _, ev = toy
+    nets = _networks(24, seed=3)
+    whole = _evaluate(ev, nets, np.arange(24))
+    monkeypatch.setattr(episode, "LAUNCH_STEPS", 7)
+    cut = _evaluate(ev, nets, np.arange(24))
+    for key in ("distance", "ended", "steps", "errno"):
+        np.testing.assert_array_equal(cut[key], whole[key])
+
+
+def test_node_noise_acts_and_is_keyed_by_genome(toy):
+    """ctrnn.noise_variance reaches the evolution's episodes; the noise of a network depends
+    on its parameters, not its slot, so the batch invariance holds under noise too."""
+    cfg, ev = toy
+    nets = _networks(30, seed=4)
+    quiet = _evaluate(ev, nets, np.arange(30))
+    noisy_cfg = _with(cfg, ctrnn={"noise_variance": 0.05})
+    noisy = _under(ev, noisy_cfg, nets, np.arange(30))
+    perm = np.random.default_rng(2).permutation(30)
+    shuffled = _under(ev, noisy_cfg, nets, perm)
+    assert not np.array_equal(noisy["distance"], quiet["distance"])
+    np.testing.assert_array_equal(shuffled["distance"], noisy["distance"][perm])
+
+
+@pytest.mark.parametrize(
+    "tables",
+    [
+        {"ctrnn": {"net_steps": 2}},
+        {"coupling": {"mapping": "spring"}},
+        {"coupling": {"mapping": "servo"}},
+        {"coupling": {"max_velocity": 3.0}},
+        {"fitness": {"height_hi": 1.01}},
+    ],
+    ids=lambda t: ",".join(f"{k}.{f}" for k, v in t.items() for f in v),
+)
+def test_episode_keys_change_the_episodes(toy, tables):
+    cfg, ev = toy
+    nets = _networks(24, seed=5)
+    base = _evaluate(ev, nets, np.arange(24))
+    changed = _under(ev, _with(cfg, **tables), nets, np.arange(24))
+    assert not (
+        np.array_equal(changed["distance"], base["distance"])
+        and np.array_equal(changed["steps"], base["steps"])
+    )
+    assert not (changed["errno"] != 0).all()
+
+
+def test_another_physics_table_of_the_same_body_needs_no_new_evaluator(toy):
+    """configure() takes a heavier body into the compiled fields: the results equal a fresh
+    evaluator's, bit for bit."""
+    cfg, ev = toy
+    heavy = _with(cfg, physics={"mass_scale": 2.0, "armature": 0.001})
+    assert ev.accepts(heavy)
+    nets = _networks(12, seed=6)
+    reused = _under(ev, heavy, nets, np.arange(12))
+    fresh = _evaluate(Evaluator(heavy, ev.capacity), nets, np.arange(12))
+    for key in ("distance", "ended", "steps"):
+        np.testing.assert_array_equal(reused[key], fresh[key])
+    base = _evaluate(ev, nets, np.arange(12))
+    assert not np.array_equal(base["distance"], reused["distance"])
+    assert not ev.accepts(_with(cfg, physics={"chain_links": 3}))

@@ -112,7 +112,9 @@ def test_cli_replay_with_a_shorter_episode(evolved, capsys):
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("center_crossing_001: fitness ")
     assert "bit-identical" not in out[0]  # the episode changed: no claim of identity
-    assert out[1] == str(evolved / "replays" / "center_crossing_001-0.1s.rrd")
+    assert out[1].startswith("gait: ")
+    assert out[2] == str(evolved / "replays" / "center_crossing_001-0.1s.rrd")
+    assert out[3] == str(evolved / "replays" / "center_crossing_001-0.1s.gait.json")
     _, traj, meta = trajectory.load(evolved / "replays" / "center_crossing_001-0.1s.npz")
     assert meta["changed"] and meta["episode_s"] == 0.1 and traj.n_steps <= 11
     # cpg view DIR opens the run's recording and every saved replay.
@@ -167,3 +169,36 @@ def test_replay_config_overrides_are_checked(tmp_path):
     assert "physics.slope_deg" in e.value.messages[0]
     with pytest.raises(saved.MissingData):
         replay.replay_config(tmp_path / "nowhere")
+
+
+def test_champion_file_replays_anywhere(evolved, tmp_path, capsys):
+    """cpg champion DIR -o FILE.toml, then cpg replay FILE.toml --out DIR: the same
+    fitness bit for bit, and DIR/gait.json with the gait numbers."""
+    import json
+
+    path = tmp_path / "champ.toml"
+    assert cli.main(["champion", str(evolved), "--strategy", "adaptive", "-o", str(path)]) == 0
+    assert cli.main(["champion", str(evolved), "-o", str(path)]) == 2  # no clobbering
+    cfg, champ, gait = replay.load_champion_file(path)
+    best = replay.select(evolved, "adaptive")
+    np.testing.assert_array_equal(champ.weight, best.weight.reshape(champ.weight.shape))
+    assert champ.fitness == best.fitness and gait["gait_class"] in (
+        "walker", "shuffler", "lunger", "faller",
+    )  # fmt: skip
+    capsys.readouterr()
+    out = tmp_path / "replayed"
+    assert cli.main(["replay", str(path), "--out", str(out)]) == 0
+    assert "bit-identical: True" in capsys.readouterr().out
+    data = json.loads((out / "gait.json").read_text())
+    for key in ("duration_s", "distance_m", "steps_left", "steps_right", "alternating",
+                "gait_class"):  # fmt: skip
+        assert key in data
+    assert data["gait_class"] == gait["gait_class"]
+    assert (out / f"{champ.key}.rrd").is_file()
+
+
+def test_champion_file_errors_name_the_file_and_key(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(TOY)
+    assert cli.main(["replay", str(bad)]) == 2
+    assert capsys.readouterr().err.strip() == f"{bad}: champion: missing (not a champion file)"
