@@ -426,11 +426,11 @@ class Coupling:
         default=10.0, metadata=meta(doc="servo gain (mapping = servo)", unit="1/s", gt=0)
     )
     stiffness: float = field(
-        default=20.0,
+        default=100.0,
         metadata=meta(doc="spring stiffness (mapping = spring)", unit="N m/rad", gt=0),
     )
     damping: float = field(
-        default=0.5,
+        default=1.0,
         metadata=meta(doc="spring damping (mapping = spring)", unit="N m s/rad", ge=0),
     )
 

@@ -97,6 +97,7 @@ def write_tables(rundir, evolution: Evolution, summary: dict, test_rows: list[di
                 "oscillating_first": v["oscillating_first"],
                 "oscillating_last": v["oscillating_last"],
                 "failed_per_generation": v["failed_per_generation"],
+                **{k: v[k] for k in ("walkers", "walker_fraction") if k in v},
             }
         )
     rundir.write_csv("tables/table2.csv", rows)
@@ -110,15 +111,21 @@ def write_tables(rundir, evolution: Evolution, summary: dict, test_rows: list[di
         "Mean ± sample sd over runs; the paper: 50 runs x 100 x 120.",
         "",
         "| strategy | best (ours) | best (paper) | average (ours) | average (paper) "
-        "| oscillating gen 0 / last |",
-        "|---|---|---|---|---|---|",
+        "| oscillating gen 0 / last | champions: walker / shuffler / lunger / faller |",
+        "|---|---|---|---|---|---|---|",
     ]
     for s, v in summary.items():
         p = PAPER[s]
+        g = v.get("gait_classes")
+        gaits = (
+            " / ".join(str(g[k]) for k in ("walker", "shuffler", "lunger", "faller"))
+            if g
+            else "n/a"
+        )
         lines.append(
             f"| {s} | {_fmt(v['best_mean'], v['best_std'])} | {_fmt(*p['best'])} "
             f"| {_fmt(v['average_mean'], v['average_std'])} | {_fmt(*p['average'])} "
-            f"| {v['oscillating_first']:.2f} / {v['oscillating_last']:.2f} |"
+            f"| {v['oscillating_first']:.2f} / {v['oscillating_last']:.2f} | {gaits} |"
         )
     lines += ["", "Two-sided Mann-Whitney U tests between strategies:", ""]
     lines += ["| a | b | measure | U | p | method |", "|---|---|---|---|---|---|"]
@@ -149,9 +156,34 @@ def run(cfg, rundir, progress) -> dict:
     return report(rundir, evolution, progress)
 
 
+def champion_gaits(evolution: Evolution, progress) -> dict[str, list[dict]]:
+    """Per strategy, every run's champion replayed and its gait classified
+    (``runner.gait``), in run order."""
+    from runner import replay
+
+    out: dict[str, list[dict]] = {}
+    with progress.phase("champions' gaits"):
+        for r in evolution.runs:
+            champ = replay.select(evolution.rundir.path, r.strategy, r.replicate)
+            gait = replay.gait_of(evolution.cfg, champ, evolution.evaluator)
+            out.setdefault(r.strategy, []).append({"key": champ.key, **gait})
+    return out
+
+
 def report(rundir, evolution: Evolution, progress) -> dict:
-    """Tables, Fig. 5 and the content of results.json, from the history."""
+    """Tables, Fig. 5 and the content of results.json, from the history (and the
+    champions' gaits, from one replayed episode each)."""
+    from runner import gait
+
     summary = summarise(evolution)
+    for strategy, gaits in champion_gaits(evolution, progress).items():
+        classes = gait.counts([g["gait_class"] for g in gaits])
+        summary[strategy].update(
+            walkers=classes["walker"],
+            walker_fraction=classes["walker"] / len(gaits),
+            gait_classes=classes,
+            champion_gaits=gaits,
+        )
     test_rows = tests(summary)
     with progress.phase("tables and figures"):
         write_tables(rundir, evolution, summary, test_rows)
@@ -162,7 +194,8 @@ def report(rundir, evolution: Evolution, progress) -> dict:
     for s, v in summary.items():
         progress.log(
             f"{s}: best {_fmt(v['best_mean'], v['best_std'])}, "
-            f"average {_fmt(v['average_mean'], v['average_std'])} over {v['runs']} runs"
+            f"average {_fmt(v['average_mean'], v['average_std'])} over {v['runs']} runs; "
+            f"walkers {v['walkers']}/{v['runs']}"
         )
     evo = evolution.cfg.evolution
     return {
