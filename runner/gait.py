@@ -4,11 +4,12 @@ Reads one replayed episode (``runner.trajectory.BipedTrajectory``: per physics s
 body frames, the COM, the contact points and the node outputs) and measures the gait:
 
 - episode length and forward distance (the COM along the ground's walking direction);
-- per foot, the steps in contact (a contact point whose lateral position is nearer that
-  foot's ankle than the other's) and the *touchdowns*: contact after at least
-  ``MIN_SWING_STEPS`` steps off the ground;
-- whether the touchdowns alternate between the feet (two feet landing together are a
-  hop, not a step of either) and the feet overtake each other
+- per foot, the frames in contact (a contact point whose lateral position is nearer that
+  foot's ankle than the other's), the *touchdowns* (contact after at least
+  ``MIN_SWING_STEPS`` frames off the ground) and the *steps*: touchdowns that land ahead
+  of the other foot by more than ``OVERTAKE_M`` (a trailing foot's touch or a long sole
+  rocking back onto its heel is no step);
+- whether the steps alternate between the feet and the feet overtake each other
   (the sign of their forward separation changes by more than ``OVERTAKE_M``);
 - stride length (forward travel of a foot between its own touchdowns), cadence
   (touchdowns per minute) and duty factor (fraction of the episode a foot is in contact);
@@ -17,7 +18,8 @@ body frames, the COM, the contact points and the node outputs) and measures the 
 and classifies it as exactly one of (``classify``):
 
 - **walker**: all of the episode inside the height band, at least ``walker_steps``
-  alternating steps, and at least ``walker_distance`` forward;
+  alternating steps (consecutive steps by different feet, plus one), and at least
+  ``walker_distance`` forward;
 - **shuffler**: all of the episode in the band, short of a walker;
 - **lunger**: the episode ended early (the band), after at least ``lunge_distance``;
 - **faller**: the episode ended early, short of that.
@@ -64,21 +66,9 @@ def touchdowns(contact: np.ndarray) -> list[int]:
     return out
 
 
-def _alternations(events: list[tuple[int, int]]) -> int:
-    """Consecutive touchdowns by different feet. Touchdowns of both feet within
-    ``MIN_SWING_STEPS`` frames of each other are one two-footed landing (a hop), which
-    alternates with nothing."""
-    landings: list[int] = []  # 0 left, 1 right, 2 both
-    last_t = None
-    for t, k in events:
-        if landings and last_t is not None and t - last_t < MIN_SWING_STEPS and landings[-1] != k:
-            landings[-1] = 2
-        else:
-            landings.append(k)
-        last_t = t
-    return sum(
-        1 for a, b in zip(landings, landings[1:], strict=False) if 2 not in (a, b) and a != b
-    )
+def _alternations(steps: list[tuple[int, int]]) -> int:
+    """Consecutive steps (time-ordered (frame, foot)) taken by different feet."""
+    return sum(1 for (_, a), (_, b) in zip(steps, steps[1:], strict=False) if a != b)
 
 
 def _overtakes(ahead: np.ndarray) -> int:
@@ -124,23 +114,26 @@ def measure(traj, model, *, dt: float, slope_deg: float, in_band_whole: bool) ->
     names = list(model.body_name)
     feet = [names.index("left_foot"), names.index("right_foot")]
     foot_fwd = traj.body_pos[:, feet, :] @ forward  # [T+1, 2]
-    events = []
+    steps = []
     strides = []
     for k in range(2):
-        td = touchdowns(contact[:, k])
-        events += [(t, k) for t in td]
+        # A step: the foot lands after a swing *ahead of the other foot*. A trailing foot's
+        # touch, or a sole rocking back onto its heel, lands behind and is no step.
+        td = [t for t in touchdowns(contact[:, k])
+              if foot_fwd[t, k] - foot_fwd[t, 1 - k] > OVERTAKE_M]  # fmt: skip
+        steps += [(t, k) for t in td]
         strides += list(np.diff(foot_fwd[td, k])) if len(td) > 1 else []
-    events.sort()
-    alternations = _alternations(events)
-    out["steps_left"] = sum(1 for _, k in events if k == 0)
-    out["steps_right"] = sum(1 for _, k in events if k == 1)
-    out["alternating_steps"] = alternations + 1 if events else 0
+    steps.sort()
+    alternations = _alternations(steps)
+    out["steps_left"] = sum(1 for _, k in steps if k == 0)
+    out["steps_right"] = sum(1 for _, k in steps if k == 1)
+    out["alternating_steps"] = alternations + 1 if steps else 0
     out["alternating"] = bool(
-        min(out["steps_left"], out["steps_right"]) >= 2 and alternations >= 0.8 * (len(events) - 1)
+        min(out["steps_left"], out["steps_right"]) >= 2 and alternations >= 0.8 * (len(steps) - 1)
     )
     out["overtakes"] = _overtakes(foot_fwd[:, 0] - foot_fwd[:, 1])
     out["stride_m"] = float(np.mean(strides)) if strides else None
-    out["cadence_per_min"] = float(len(events) / duration * 60.0) if duration > 0 else 0.0
+    out["cadence_per_min"] = float(len(steps) / duration * 60.0) if duration > 0 else 0.0
     out["duty_factor"] = float(contact[1:].mean()) if n_frames > 1 else None
     return out
 

@@ -15,7 +15,7 @@ import argparse
 import json
 from pathlib import Path
 
-from runner.rundir import CONFIG, MANIFEST, RunDir
+from runner.rundir import CONFIG, MANIFEST, RESULTS, RunDir
 
 CHECKPOINT = "checkpoint.npz"  # keep equal to runner.evolution.CHECKPOINT
 PREVIOUS = "previous_manifests.json"  # the manifests of the interrupted attempts, oldest first
@@ -23,6 +23,12 @@ PREVIOUS = "previous_manifests.json"  # the manifests of the interrupted attempt
 
 def _args_resume(p: argparse.ArgumentParser) -> None:
     p.add_argument("dir", metavar="DIR", help="run directory of an interrupted run")
+    p.add_argument(
+        "--remeasure",
+        action="store_true",
+        help="also a complete run: keep its evolution (the final checkpoint), measure its "
+        "champions again (gaits, rhythm) and rewrite its results, tables and figures",
+    )
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
 
 
@@ -42,8 +48,8 @@ def cmd_resume(args: argparse.Namespace) -> int:
         previous = json.loads((path / PREVIOUS).read_text(encoding="utf-8"))
     if (path / MANIFEST).is_file():
         old = json.loads((path / MANIFEST).read_text(encoding="utf-8"))
-        if old.get("status") == "complete":
-            cli._err(f"cpg: {path}: the run is already complete")
+        if old.get("status") == "complete" and not args.remeasure:
+            cli._err(f"cpg: {path}: the run is already complete (--remeasure to measure again)")
             return cli.EXIT_USAGE
         old.pop("previous_manifests", None)
         previous.append(old)
@@ -56,6 +62,11 @@ def cmd_resume(args: argparse.Namespace) -> int:
         cli._err(f"cpg: experiment {cfg.experiment.kind!r} is not available: {e}")
         return cli.EXIT_FAILED
     rundir = RunDir(path)
+    if args.remeasure:
+        # A sweep point with results.json counts as done (runner.sweep): drop them, so
+        # every point's champions are measured again from its final checkpoint.
+        for done in [path / RESULTS, *path.glob(f"points/*/{RESULTS}")]:
+            done.unlink(missing_ok=True)
     # Written before the attempt, so a resume that is killed in turn keeps the chain.
     rundir.write_json(PREVIOUS, previous)
     status = cli.execute(cfg, rundir, experiment, args.argv, quiet=args.quiet)

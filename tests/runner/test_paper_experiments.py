@@ -71,7 +71,7 @@ def test_files_follow_the_paper_and_their_recipes_validate(name):
     assert expected[FILES[name]]
 
 
-TOY_RUNS = ("fig6_flat", "fig9_coef_activation", "mass")
+TOY_RUNS = ("fig6_flat", "fig9_coef_activation", "mass", "walkers_screen")
 
 
 @pytest.fixture(scope="module")
@@ -92,6 +92,25 @@ def toy_runs(tmp_path_factory):
         assert cli.main(argv) == cli.EXIT_OK, (tmp / name / "error.log").read_text()
         out[name] = tmp / name
     return out
+
+
+def test_toy_screen_writes_main_effects(toy_runs):
+    """The walker screen's 2^(7-3) design plus its literal reference point: every point
+    run, the reference left out of the main effects, one effect per swept key."""
+    d = toy_runs["walkers_screen"]
+    res = json.loads((d / "results.json").read_text())
+    screen = res["screen"]
+    assert len(screen["points"]) == 17
+    keys = {e["key"] for e in screen["main_effects"]}
+    assert keys == {"coef", "net_steps", "foot_segment_length", "armature", "height_of",
+                    "mapping", "max_velocity"}  # fmt: skip
+    for e in screen["main_effects"]:
+        assert len(e["levels"]) == 2  # the reference point's third sole is not a level
+        assert 0.0 <= min(e["walker_fraction_by_level"]) <= 1.0
+    assert (d / "tables" / "main_effects.md").is_file()
+    assert (d / "figures" / "main_effects.png").is_file()
+    for c in res["points"][0]["champions"]:
+        assert c["gait_class"] in ("walker", "shuffler", "lunger", "faller")
 
 
 def test_toy_unswept_run(toy_runs):
