@@ -305,6 +305,10 @@ def _args_champion(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
 
 
+def _fmt_period(period) -> str:
+    return "n/a" if period is None else f"{period:.1f}"
+
+
 def cmd_champion(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -340,7 +344,7 @@ def cmd_champion(args: argparse.Namespace) -> int:
         f"{args.note}\n".rstrip("\n")
         + f"\ngait: {gait['gait_class']}, {gait['duration_s']:.2f} s, "
         f"{gait['distance_m']:.3f} m, steps {gait['steps_left']} + {gait['steps_right']}, "
-        f"hip period {gait['hip_period_steps']} steps; fitness {fitness:.6f} m"
+        f"hip period {_fmt_period(gait['hip_period_steps'])} steps; fitness {fitness:.6f} m"
     )
     RunDir(out.parent).write_text(out.name, replay.champion_toml(cfg, champ, gait, header))
     if not args.quiet:

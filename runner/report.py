@@ -30,7 +30,12 @@ DEFAULT_OUT = Path("docs/reproduction.md")
 REPRODUCED, PARTLY, NOT, NOT_RUN = "reproduced", "partly", "not", "not run"
 RISE = 1.05  # Fig. 9: a frequency "rises" when it exceeds the previous one by 5%
 SIZE_KEYS = frozenset({"evolution.runs", "evolution.population", "evolution.generations"})
-WALKER_NOTE = "a walker ran the whole episode inside the height band and walked >= {d:g} m"
+# --set keys that change neither the model nor the search: not a variant.
+NEUTRAL_KEYS = frozenset({"experiment.threads", "experiment.name"})
+WALKER_NOTE = (
+    "a walker ran the whole episode inside the height band, with alternating steps "
+    "(runner/gait.py), and walked >= {d:g} m"
+)
 
 
 @dataclass(frozen=True)
@@ -54,7 +59,22 @@ class Run:
         argv = self.manifest.get("argv") or []
         sets = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--set"]
         sets += [a.split("=", 1)[1] for a in argv if a.startswith("--set=")]
-        return [s for s in sets if s.split("=", 1)[0].strip() not in SIZE_KEYS]
+        ignored = SIZE_KEYS | NEUTRAL_KEYS | {"experiment.profile"}
+        out = [s for s in sets if s.split("=", 1)[0].strip() not in ignored]
+        profile = self.profile
+        return ([f"profile {profile}"] if profile else []) + out
+
+    @property
+    def profile(self) -> str:
+        """The profile its config was run under (``experiment.profile``), or ""."""
+        from runner.config import ConfigError, read_toml
+
+        path = self.path / "config.toml"
+        try:
+            raw, _ = read_toml(path)
+        except ConfigError:
+            return ""
+        return str(raw.get("experiment", {}).get("profile", ""))
 
     @property
     def commit(self) -> str:
@@ -536,8 +556,14 @@ def _section(f: Finding, command: str) -> str:
         f"- **Ours**: {f.ours}.",
         f"- **Verdict**: {verdict}."
         + (
-            " This run changes the paper's setup (the variant above): read it as a "
-            "diagnosis, not as the paper's experiment."
+            (
+                f" This run is under the `{f.run.profile}` profile (experiments/profiles/"
+                f"{f.run.profile}.toml; docs/interpretation.md, Walkers): the paper's "
+                "experiment on the readings under which bipeds walk, not the literal reading."
+                if f.run.profile
+                else " This run changes the paper's setup (the variant above): read it as a "
+                "diagnosis, not as the paper's experiment."
+            )
             if variant
             else ""
         ),

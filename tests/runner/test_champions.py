@@ -1,0 +1,52 @@
+"""The committed walker champions (experiments/champions/*.toml) are still walkers.
+
+Each file is a champion's decoded network plus the resolved config it evolved under
+(``cpg champion``); replayed by the evaluation kernel, its gait must still be a walker
+(``runner.gait``: 8 s in the height band, >= 6 alternating steps, >= 2 m) and its
+fitness the committed one. A change of the physics, the network or the episode that
+breaks walking fails here. The simple-biped champions share one compiled kernel (a few
+minutes cold, then the offline cache); the complete biped's kernel is another, larger
+compile, so its check is marked ``slow``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from runner import replay
+
+CHAMPIONS = sorted(
+    (Path(__file__).resolve().parents[2] / "experiments" / "champions").glob("*.toml")
+)
+# The dynamics are chaotic: a different CPU's float rounding may shift the distance; the
+# gait class must hold, the distance within 5% (bit-identical on the machine that made it).
+_TOL_DISTANCE_REL = 0.05
+
+
+def _complete(path: Path) -> bool:
+    return 'biped = "complete"' in path.read_text()
+
+
+@pytest.mark.parametrize(
+    "path",
+    [pytest.param(p, marks=pytest.mark.slow) if _complete(p) else p for p in CHAMPIONS],
+    ids=[p.stem for p in CHAMPIONS],
+)
+def test_committed_champion_still_walks(path):
+    cfg, champ, committed = replay.load_champion_file(path)
+    evaluator = replay.make_evaluator(cfg)
+    fitness, result = replay.evaluate(cfg, champ, evaluator)
+    gait = replay.gait_of(cfg, champ, evaluator, int(result["ended"][0]))
+    assert gait["gait_class"] == "walker", gait
+    assert committed["gait_class"] == "walker"
+    assert fitness == pytest.approx(champ.fitness, rel=_TOL_DISTANCE_REL)
+
+
+def test_there_are_walker_champions_for_flat_slope_and_complete():
+    kinds = set()
+    for p in CHAMPIONS:
+        text = p.read_text()
+        kinds.add("complete" if _complete(p) else "slope" if "slope_deg = 8.6" in text else "flat")
+    assert kinds >= {"flat", "slope"}
