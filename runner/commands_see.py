@@ -247,20 +247,29 @@ def _champion_and_config(args):
     return champ, replay.replay_config(args.dir, args.mass_scale, args.slope, args.seconds)
 
 
-def cmd_replay(args: argparse.Namespace) -> int:
+def _load_or_report(command: str, load):
+    """``load()``, or None after printing its error (a bad directory, champion or config)."""
     from runner import replay, saved
     from runner.config import ConfigError
-    from runner.taichi_env import init_taichi
 
     try:
-        champ, cfg = _champion_and_config(args)
+        return load()
     except (saved.MissingData, replay.ReplayError) as e:
-        _err(f"cpg replay: {e}")
-        return EXIT_USAGE
+        _err(f"cpg {command}: {e}")
     except ConfigError as e:
         for line in e.messages:
             _err(line)
+    return None
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from runner import replay
+    from runner.taichi_env import init_taichi
+
+    loaded = _load_or_report("replay", lambda: _champion_and_config(args))
+    if loaded is None:
         return EXIT_USAGE
+    champ, cfg = loaded
     init_taichi(cfg.experiment.threads, quiet=True)
     info = replay.replay(
         args.dir,
@@ -312,8 +321,7 @@ def _fmt_period(period) -> str:
 def cmd_champion(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from runner import replay, saved
-    from runner.config import ConfigError
+    from runner import replay
     from runner.rundir import RunDir
     from runner.taichi_env import init_taichi
 
@@ -324,16 +332,16 @@ def cmd_champion(args: argparse.Namespace) -> int:
     if out.exists() and not args.force:
         _err(f"cpg champion: --out: {out} exists (use --force to overwrite)")
         return EXIT_USAGE
-    try:
-        champ = replay.select(args.dir, args.strategy, args.run, args.rank)
-        cfg = replay.replay_config(args.dir)
-    except (saved.MissingData, replay.ReplayError) as e:
-        _err(f"cpg champion: {e}")
+    loaded = _load_or_report(
+        "champion",
+        lambda: (
+            replay.select(args.dir, args.strategy, args.run, args.rank),
+            replay.replay_config(args.dir),
+        ),
+    )
+    if loaded is None:
         return EXIT_USAGE
-    except ConfigError as e:
-        for line in e.messages:
-            _err(line)
-        return EXIT_USAGE
+    champ, cfg = loaded
     init_taichi(cfg.experiment.threads, quiet=True)
     evaluator = replay.make_evaluator(cfg)
     fitness, result = replay.evaluate(cfg, champ, evaluator)
