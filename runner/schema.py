@@ -38,19 +38,19 @@ class Experiment:
         metadata=meta(doc="run name, used for the run directory (default: the TOML file's stem)"),
     )
     seed: int = field(default=0, metadata=meta(doc="experiment seed; runs derive theirs", ge=0))
-    profile: str = field(
-        default="",
-        metadata=meta(
-            doc="a named reading laid over this file before --set (runner/profiles.py): "
-            "experiments/profiles/<profile>.toml, e.g. walkable; empty: none"
-        ),
-    )
     threads: int = field(default=0, metadata=meta(doc="CPU threads for Taichi, 0 = all", ge=0))
     sweep_zip: tuple[tuple[str, ...], ...] = field(
         default=(),
         metadata=meta(
             doc="groups of swept keys whose lists are taken together, as one sweep axis, "
             'e.g. [["physics.biped", "ctrnn.n_neurons"]] (the others: cross product)'
+        ),
+    )
+    profile: str = field(
+        default="",
+        metadata=meta(
+            doc="a named reading laid over this file before --set (runner/profiles.py): "
+            "experiments/profiles/<profile>.toml, e.g. walkable; empty: none"
         ),
     )
 

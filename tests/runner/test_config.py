@@ -60,7 +60,7 @@ def test_all_errors_at_once_with_lines(write):
         "(valid: plain, center_crossing, adaptive)",
         "walk.toml:11: ctrnn.bias_range: expected a number, got array [1, 2] (a list of "
         "values is a sweep: experiment.kind 'fig1_initial_conditions' runs one "
-        "configuration; sweeps: paper_evolution)",
+        "configuration; sweeps: paper_evolution, walkers_screen)",
         "walk.toml:13: fig3: unknown table (did you mean 'fig2'?)",
     ]
 
@@ -95,7 +95,7 @@ def test_all_errors_at_once_with_lines(write):
         (
             "[ctrnn]\nxyz = 1\n",
             "walk.toml:4: ctrnn.xyz: unknown key (valid: n_neurons, dt, weight_range, bias_range, "
-            "tau_range, variant, adaptation, coef, clip_bias, noise_variance)",
+            "tau_range, variant, adaptation, coef, clip_bias, noise_variance, net_steps)",
         ),
         (
             "[fig1]\nwindow = 0.01\n",
@@ -141,7 +141,7 @@ def test_experiment_section_errors(write):
     assert errors(path) == [
         "walk.toml:2: experiment.kind: unknown kind 'fig9' "
         "(valid: fig1_initial_conditions, fig2_noise, oscillation_census, "
-        "table2_strategies, paper_evolution)",
+        "table2_strategies, paper_evolution, walkers_screen)",
         "walk.toml:4: experiment.seed: must be >= 0, got -1",
     ]
     assert errors(write("")) == ["walk.toml: experiment.kind: missing required key"]

@@ -139,7 +139,7 @@ def test_what_cannot_be_swept(write):
     assert errors(path) == [
         "walk.toml:4: ctrnn.coef: expected a number, got array [0.1, 0.2] (a list of values "
         "is a sweep: experiment.kind 'fig2_noise' runs one configuration; sweeps: "
-        "paper_evolution)"
+        "paper_evolution, walkers_screen)"
     ]
     assert errors(write(HEAD + 'name = ["a", "b"]\n')) == [
         "walk.toml:3: experiment.name: cannot be swept"
