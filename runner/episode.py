@@ -1,28 +1,34 @@
-"""The fused evaluation kernel: a whole population's episodes in one launch (Sect. 6).
+"""The fused evaluation kernel: a whole population's episodes, launch by launch (Sect. 6).
 
 One thread owns one biped (``i_e``) for its whole episode:
 
 1. ``warmup_steps`` CTRNN steps with the biped held in its initial pose (Sect. 6: "each
    network controller was iterated a given number of steps (100) before taking the
    control of the biped joints");
-2. then up to ``n_steps`` times: ``ctrnn.kernels.func_step`` (one network step per
-   physics step) -> joint commands (``func_joint_command``, one neuron per joint, neuron
-   order = joint order) -> ``physics.solver.func_step`` -> fitness update: the height
-   along the ground normal of the centre of mass (COM; or, ``fitness.height_of =
-   "base"``, of the base body's own COM) is checked against [height_lo, height_hi] times
-   its initial value and, while inside, the forward displacement of the COM along the
-   ground's walking direction is recorded.
+2. then up to ``n_steps`` times: ``ctrnn.net_steps`` calls of ``ctrnn.kernels.func_step``
+   (one by default: one network step per physics step) -> joint commands
+   (``func_joint_command``: velocity motor, servo or torsional spring; one neuron per
+   joint, neuron order = joint order) -> ``physics.solver.func_step`` -> fitness update:
+   the height along the ground normal of the centre of mass (COM; or, ``fitness.height_of
+   = "base"``, of the base body's own COM) is checked against [height_lo, height_hi]
+   times its initial value and, while inside, the forward displacement of the COM along
+   the ground's walking direction is recorded.
 
-The loop ends at the first pose outside the height band or at a physics error code, so
-a fallen biped's thread finishes early. Nothing leaves the kernel but, per biped, the
-forward distance at the last in-band pose, how the episode ended and the steps run; the
-host (``runner.fitness``) turns those into a score. The maths of bodies and neurons stay
-in ``physics`` and ``ctrnn``; this module only wires them together.
+An episode runs in launches of at most ``LAUNCH_STEPS`` physics steps; everything it
+carries from one launch to the next (network state, physics state, distance, how it
+ended) lives in the fields, so the cut changes no result (tested), a signal is handled
+between launches, and a replay reads the state after every step. The loop ends at the
+first pose outside the height band or at a physics error code, so a fallen biped's
+thread finishes early. Nothing leaves the kernel but, per biped, the forward distance at
+the last in-band pose, how the episode ended and the steps run; the host
+(``runner.evolution.score``) turns those into a score. The maths of bodies and neurons
+stay in ``physics`` and ``ctrnn``; this module only wires them together.
 
 Bit-reproducibility: a biped reads and writes only its own rows of every field, the
-noise is a counter hash of (seed, net_id, step, i_n), and the containers keep a fixed
-capacity (field shapes are compile-time constants in Taichi), so a biped's result does
-not depend on the batch it shares, its slot in it, or the thread count.
+noise is a counter hash of (seed, net_id, step, i_n) with ``net_id`` a hash of the
+network's own parameters (``genome_ids``), and the containers keep a fixed capacity
+(field shapes are compile-time constants in Taichi), so a biped's result does not depend
+on the batch it shares, its slot in it, or the thread count.
 """
 
 import zlib
