@@ -240,7 +240,7 @@ def _champion_and_config(args):
     from runner import replay
 
     if Path(args.dir).is_file():
-        sets = replay._overrides(args.mass_scale, args.slope, args.seconds)
+        sets = replay.replay_overrides(args.mass_scale, args.slope, args.seconds)
         cfg, champ, _ = replay.load_champion_file(args.dir, sets)
         return champ, cfg
     champ = replay.select(args.dir, args.strategy, args.run, args.rank)
@@ -346,14 +346,15 @@ def cmd_champion(args: argparse.Namespace) -> int:
     evaluator = replay.make_evaluator(cfg)
     fitness, result = replay.evaluate(cfg, champ, evaluator)
     gait = replay.gait_of(cfg, champ, evaluator, int(result["ended"][0]))
-    header = (
+    lines = [
         f"Champion {champ.key} of {args.dir} (cpg champion); replay with: "
-        f"cpg replay {out} --out DIR\n"
-        f"{args.note}\n".rstrip("\n")
-        + f"\ngait: {gait['gait_class']}, {gait['duration_s']:.2f} s, "
-        f"{gait['distance_m']:.3f} m, steps {gait['steps_left']} + {gait['steps_right']}, "
-        f"hip period {_fmt_period(gait['hip_period_steps'])} steps; fitness {fitness:.6f} m"
-    )
+        f"cpg replay {out} --out DIR",
+        args.note,
+        f"gait: {gait['gait_class']}, {gait['duration_s']:.2f} s, {gait['distance_m']:.3f} m, "
+        f"steps {gait['steps_left']} + {gait['steps_right']}, hip period "
+        f"{_fmt_period(gait['hip_period_steps'])} steps; fitness {fitness:.6f} m",
+    ]
+    header = "\n".join(line for line in lines if line)
     RunDir(out.parent).write_text(out.name, replay.champion_toml(cfg, champ, gait, header))
     if not args.quiet:
         print(f"{out}: {champ.key}, {gait['gait_class']}, fitness {fitness:.4f} m")

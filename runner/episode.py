@@ -109,6 +109,7 @@ class EpisodeSettings:
     _I32 = ("n_warmup", "n_steps", "net_steps", "rule", "mapping", "height_ref")
     _F32 = ("dt_net", "coef", "bias_limit", "noise_std")
     _F64 = ("vmax", "gain", "stiffness", "damping", "max_torque", "height_lo", "height_hi")
+    _NAMES = frozenset(_I32 + _F32 + _F64 + ("seed",))
 
     def __init__(self, **values):
         for name in self._I32:
@@ -121,9 +122,8 @@ class EpisodeSettings:
         self.set(**values)
 
     def set(self, **values) -> None:
-        known = set(self._I32 + self._F32 + self._F64 + ("seed",))
         for name, value in values.items():
-            if name not in known:
+            if name not in self._NAMES:
                 raise TypeError(f"EpisodeSettings has no setting {name!r}")
             getattr(self, name)[None] = value
 

@@ -134,7 +134,7 @@ def measure(traj, model, *, dt: float, slope_deg: float, in_band_whole: bool) ->
     out["overtakes"] = _overtakes(foot_fwd[:, 0] - foot_fwd[:, 1])
     out["stride_m"] = float(np.mean(strides)) if strides else None
     out["cadence_per_min"] = float(len(steps) / duration * 60.0) if duration > 0 else 0.0
-    out["duty_factor"] = float(contact[1:].mean()) if n_frames > 1 else None
+    out["duty_factor"] = float(contact[1:].mean())
     return out
 
 

@@ -102,7 +102,7 @@ def replay_config(
     path = Path(run_dir) / "config.toml"
     if not path.is_file():
         raise saved.MissingData(f"{path}: missing")
-    return load_config(path, _overrides(mass_scale, slope_deg, seconds))
+    return load_config(path, replay_overrides(mass_scale, slope_deg, seconds))
 
 
 def _args(cfg, champ: Champion) -> tuple:
@@ -344,7 +344,8 @@ def load_champion_file(path: str | Path, sets=()) -> tuple:
     return cfg, champ, dict(table.get("gait", {}))
 
 
-def _overrides(mass_scale, slope_deg, seconds) -> list[str]:
+def replay_overrides(mass_scale, slope_deg, seconds) -> list[str]:
+    """The ``--set`` overrides of a replay's changed mass scale, slope and episode length."""
     sets = []
     for key, value in (
         ("physics.mass_scale", mass_scale),
@@ -389,7 +390,7 @@ def replay(
 
     source = Path(source)
     is_file = source.is_file()
-    sets = _overrides(mass_scale, slope_deg, seconds)
+    sets = replay_overrides(mass_scale, slope_deg, seconds)
     if is_file:
         cfg, champ, _ = load_champion_file(source, sets)
     else:
