@@ -13,7 +13,8 @@ left out when unknown; for values given by ``--set`` the place is ``--set``.
 Supported field types: ``int``, ``float`` (an int is accepted, a bool never),
 ``bool``, ``str``, ``Literal[...]``, fixed-length tuples (``tuple[float,
 float]``), variable-length tuples (``tuple[float, ...]``), nested dataclasses
-(tables) and tuples of dataclasses (arrays of tables, ``[[a.b]]``). Cross-field
+(tables), tuples of dataclasses (arrays of tables, ``[[a.b]]``) and a scalar or a
+table (``float | Dataclass``: a table value takes the dataclass). Cross-field
 checks live in a dataclass's ``check(self) -> list[tuple[str, str]]`` returning
 (key relative to that table, message) pairs.
 
@@ -35,6 +36,7 @@ import json
 import math
 import re
 import sys
+import types
 import typing
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
@@ -158,6 +160,18 @@ _NOUNS = {int: ("an integer", "integers"), float: ("a number", "numbers")}
 _NOUNS.update({bool: ("a boolean", "booleans"), str: ("a string", "strings")})
 
 
+def _union_arms(tp: Any) -> tuple[Any, Any] | None:
+    """(scalar type, dataclass) of a ``scalar | Dataclass`` field, else None."""
+    if typing.get_origin(tp) not in (typing.Union, types.UnionType):
+        return None
+    args = typing.get_args(tp)
+    tables = [a for a in args if dataclasses.is_dataclass(a)]
+    others = [a for a in args if not dataclasses.is_dataclass(a)]
+    if len(tables) != 1 or len(others) != 1:
+        raise TypeError(f"unsupported config union {tp!r}: one scalar type and one table")
+    return others[0], tables[0]
+
+
 def _nouns(tp: Any) -> tuple[str, str]:
     if typing.get_origin(tp) is Literal:
         return ("a string", "strings")
@@ -255,6 +269,9 @@ class _Walker:
             self.error(path, f"{what} (valid: {', '.join(candidates)})")
 
     def convert(self, value: Any, tp: Any, path: str, m: Meta) -> Any:
+        arms = _union_arms(tp)
+        if arms:  # a number or a table (``ctrnn.coef``): the value's own form decides
+            tp = arms[1] if isinstance(value, dict) else arms[0]
         if dataclasses.is_dataclass(tp):
             return self.build(tp, value, path)
         if self.sweeps and config_sweep.is_sweep(value, tp):

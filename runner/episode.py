@@ -41,11 +41,18 @@ from ctrnn.fields import CTRNNFields
 from physics import api as physics_api
 from physics.kinematics import func_forward_kinematics
 from physics.solver import func_step as physics_step
+from runner.schema_modulation import MAX_KNOTS
 
 MAPPING_VELOCITY = 0
 MAPPING_SERVO = 1
 MAPPING_SPRING = 2
-MAPPING_CODES = {"velocity": MAPPING_VELOCITY, "servo": MAPPING_SERVO, "spring": MAPPING_SPRING}
+MAPPING_SERVO_STAND = 3
+MAPPING_CODES = {
+    "velocity": MAPPING_VELOCITY,
+    "servo": MAPPING_SERVO,
+    "spring": MAPPING_SPRING,
+    "servo_stand": MAPPING_SERVO_STAND,
+}
 
 HEIGHT_COM = 0  # the height band applies to the whole body's centre of mass
 HEIGHT_BASE = 1  # ... to the centre of mass of the base body (hip or trunk)
@@ -76,6 +83,9 @@ class EpisodeFields:
         height0: [capacity] f64, m, initial height (along the ground normal) of the point
             the band checks.
         forward0: [capacity] f64, m, initial COM position along the walking direction.
+        segment_distance: [capacity, MAX_KNOTS] f64, m, ``distance`` at the last step
+            simulated in each segment of the coef schedule (segment k: from knot k to
+            knot k + 1); 0 for segments not reached. A speed-tracking fitness reads it.
     """
 
     def __init__(self, capacity: int):
@@ -86,6 +96,7 @@ class EpisodeFields:
         self.steps = ti.field(ti.i32, capacity)
         self.height0 = ti.field(ti.f64, capacity)
         self.forward0 = ti.field(ti.f64, capacity)
+        self.segment_distance = ti.field(ti.f64, (capacity, MAX_KNOTS))
 
 
 @ti.data_oriented
@@ -97,7 +108,11 @@ class EpisodeSettings:
     Attributes (0-d fields):
         n_warmup: i32, network steps with the biped held (Sect. 6). n_steps: i32, physics
             steps of an episode. net_steps: i32, network steps per physics step.
-        dt_net: f32, Euler step (network time units). coef: f32, Eq. 4's coefficient.
+        dt_net: f32, Euler step (network time units).
+        coef_times, coef_values: [MAX_KNOTS] f32, Eq. 4's coefficient as a schedule
+            (knot times in physics steps); coef_knots: i32, knots used; coef_linear: i32,
+            1 for a ramp between knots (``func_coef_at``). Set as ``coef = (times in
+            steps, values, linear)``.
         bias_limit: f32, clip of adapted biases (0 = none). noise_std: f32, node noise
             (Fig. 2). rule: i32, ``ctrnn.settings.RULE_*``. seed: u32, noise seed.
         mapping: i32, MAPPING_*. vmax: f64 rad/s. gain: f64 1/s (servo). stiffness: f64
@@ -107,9 +122,10 @@ class EpisodeSettings:
     """
 
     _I32 = ("n_warmup", "n_steps", "net_steps", "rule", "mapping", "height_ref")
-    _F32 = ("dt_net", "coef", "bias_limit", "noise_std")
+    _I32 += ("coef_knots", "coef_linear")
+    _F32 = ("dt_net", "bias_limit", "noise_std")
     _F64 = ("vmax", "gain", "stiffness", "damping", "max_torque", "height_lo", "height_hi")
-    _NAMES = frozenset(_I32 + _F32 + _F64 + ("seed",))
+    _NAMES = frozenset(_I32 + _F32 + _F64 + ("seed", "coef"))
 
     def __init__(self, **values):
         for name in self._I32:
@@ -119,13 +135,28 @@ class EpisodeSettings:
         for name in self._F64:
             setattr(self, name, ti.field(ti.f64, ()))
         self.seed = ti.field(ti.u32, ())
+        self.coef_times = ti.field(ti.f32, MAX_KNOTS)
+        self.coef_values = ti.field(ti.f32, MAX_KNOTS)
         self.set(**values)
 
     def set(self, **values) -> None:
         for name, value in values.items():
             if name not in self._NAMES:
                 raise TypeError(f"EpisodeSettings has no setting {name!r}")
-            getattr(self, name)[None] = value
+            if name == "coef":
+                self._set_coef(*value)
+            else:
+                getattr(self, name)[None] = value
+
+    def _set_coef(self, times, values, linear: bool) -> None:
+        n = len(times)
+        if not 1 <= n <= MAX_KNOTS or len(values) != n:
+            raise ValueError(f"a coef schedule needs 1 to {MAX_KNOTS} (time, value) knots")
+        pad = [0.0] * (MAX_KNOTS - n)
+        self.coef_times.from_numpy(np.array(list(times) + pad, np.float32))
+        self.coef_values.from_numpy(np.array(list(values) + pad, np.float32))
+        self.coef_knots[None] = n
+        self.coef_linear[None] = int(linear)
 
     def value(self, name: str):
         return getattr(self, name)[None]
@@ -133,16 +164,17 @@ class EpisodeSettings:
     @classmethod
     def values_from_config(cls, cfg) -> dict:
         """The settings of a config's ``[ctrnn]``, ``[coupling]``, ``[fitness]`` and
-        ``[physics]`` tables (the adaptation rule and coef come per ``evaluate`` call)."""
+        ``[physics]`` tables."""
         from ctrnn.settings import RULE_CODES
 
         c, k, f, p = cfg.ctrnn, cfg.coupling, cfg.fitness, cfg.physics
+        s = c.schedule
         return dict(
             n_warmup=f.warmup_steps,
             n_steps=int(round(f.episode / p.dt)),
             net_steps=c.net_steps,
             dt_net=c.dt,
-            coef=c.coef,
+            coef=([t / p.dt for t in s.times], s.values, s.interpolation == "linear"),
             bias_limit=c.bias_range if c.clip_bias else 0.0,
             noise_std=float(np.sqrt(c.noise_variance)),
             rule=RULE_CODES[c.adaptation],
@@ -185,9 +217,11 @@ def func_joint_command(model: ti.template(), state: ti.template(), i_e, out, es:
     """Joint commands from neuron outputs ``out`` (ti.Vector(n), in (0, 1)).
 
     velocity: motor rate = vmax (2 o - 1); servo: target angle lo + o (hi - lo), motor rate
-    = clamp(gain (target - q), +-vmax); spring: the motor is off and the hinge is a torsional
-    spring-damper toward that target angle, torque = clamp(stiffness (target - q) - damping
-    qdot, +-max_torque) (Sect. 5: "simulated as torsional springs").
+    = clamp(gain (target - q), +-vmax); servo_stand: the same servo with o = 1/2 at the
+    standing pose (q = 0), o -> 0 at lo and o -> 1 at hi, linear on each side; spring: the
+    motor is off and the hinge is a torsional spring-damper toward the servo's target
+    angle, torque = clamp(stiffness (target - q) - damping qdot, +-max_torque) (Sect. 5:
+    "simulated as torsional springs").
     """
     mapping = es.mapping[None]
     vmax = es.vmax[None]
@@ -198,7 +232,10 @@ def func_joint_command(model: ti.template(), state: ti.template(), i_e, out, es:
         if mapping != MAPPING_VELOCITY:
             lo = model.joint_limit_lo[i_j]
             hi = model.joint_limit_hi[i_j]
-            error = lo + o * (hi - lo) - state.joint_q[i_e, i_j]
+            target = lo + o * (hi - lo)
+            if mapping == MAPPING_SERVO_STAND:
+                target = lo * (1.0 - 2.0 * o) if o < 0.5 else hi * (2.0 * o - 1.0)
+            error = target - state.joint_q[i_e, i_j]
             rate = ti.math.clamp(es.gain[None] * error, -vmax, vmax)
             if mapping == MAPPING_SPRING:
                 bound = es.max_torque[None]
@@ -210,11 +247,31 @@ def func_joint_command(model: ti.template(), state: ti.template(), i_e, out, es:
 
 
 @ti.func
-def func_network_steps(y, bias, weight, rate, inp, es: ti.template(), adapt, net_id, step0):
+def func_coef_at(es: ti.template(), t):
+    """(coef, segment) at physics step ``t`` (f32) of the schedule in ``es``: Eq. 4's
+    coef is the first value before the first knot, the last after the last, and between
+    knots the earlier value (step) or the straight line between the two (linear); the
+    segment is the last knot at or before ``t`` (0 before the first)."""
+    coef = es.coef_values[0]
+    segment = 0
+    for k in range(1, es.coef_knots[None]):
+        t0 = es.coef_times[k - 1]
+        t1 = es.coef_times[k]
+        if t >= t1:
+            coef = es.coef_values[k]
+            segment = k
+        elif t >= t0 and es.coef_linear[None] != 0:
+            v0 = es.coef_values[k - 1]
+            coef = v0 + (es.coef_values[k] - v0) * ((t - t0) / (t1 - t0))
+    return coef, segment
+
+
+@ti.func
+def func_network_steps(y, bias, weight, rate, inp, es: ti.template(), coef, adapt, net_id, step0):
     """``es.net_steps`` CTRNN steps (numbered step0 ...) on register values."""
     for k in range(es.net_steps[None]):
         y, bias = ctrnn_kernels.func_step(
-            y, bias, weight, rate, inp, es.coef[None], es.bias_limit[None], es.noise_std[None],
+            y, bias, weight, rate, inp, coef, es.bias_limit[None], es.noise_std[None],
             adapt, es.rule[None], es.seed[None], net_id, ti.cast(step0 + k, ti.u32),
         )  # fmt: skip
     return y, bias
@@ -248,9 +305,10 @@ def kernel_episode(
         normal = params.plane_normal[None]
         forward = params.plane_tangent1[None]
         if begin != 0:
+            coef0, _ = func_coef_at(es, 0.0)
             for t in range(n_warmup):
                 y, bias = ctrnn_kernels.func_step(
-                    y, bias, weight, rate, inp, es.coef[None], es.bias_limit[None],
+                    y, bias, weight, rate, inp, coef0, es.bias_limit[None],
                     es.noise_std[None], adapt, es.rule[None], es.seed[None], net_id,
                     ti.cast(t, ti.u32),
                 )  # fmt: skip
@@ -259,6 +317,8 @@ def kernel_episode(
             ep.height0[i_e] = func_height_point(state, i_e, com0, height_ref).dot(normal)
             ep.forward0[i_e] = com0.dot(forward)
             ep.distance[i_e] = 0.0
+            for k in range(MAX_KNOTS):
+                ep.segment_distance[i_e, k] = 0.0
             ep.ended[i_e] = END_TIME
             ep.steps[i_e] = 0
         h0 = ep.height0[i_e]
@@ -269,8 +329,9 @@ def kernel_episode(
         for t in range(t_begin, t_end):
             if ended != END_TIME:
                 break
+            coef, segment = func_coef_at(es, ti.cast(t, ti.f32))
             y, bias = func_network_steps(
-                y, bias, weight, rate, inp, es, adapt, net_id, n_warmup + t * net_steps
+                y, bias, weight, rate, inp, es, coef, adapt, net_id, n_warmup + t * net_steps
             )
             out = ctrnn_kernels.func_sigmoid(y + bias)
             func_joint_command(model, state, i_e, out, es)
@@ -288,6 +349,7 @@ def kernel_episode(
                     ended = END_HIGH
                 else:
                     distance = com.dot(forward) - x0
+            ep.segment_distance[i_e, segment] = distance
         ctrnn_kernels.func_store_network(net, i_e, y, bias)
         ep.distance[i_e] = distance
         ep.ended[i_e] = ended
@@ -403,27 +465,25 @@ class Evaluator:
         """Physics steps of an episode: episode / physics.dt (800 for 8 s at 0.01 s)."""
         return int(self.settings.value("n_steps"))
 
-    def evaluate(self, weight, tau, bias0, adapt, rule: int, coef: float, bias_limit: float):
-        """Run the episodes of a batch of networks.
+    def evaluate(self, weight, tau, bias0, adapt):
+        """Run the episodes of a batch of networks under the configured settings
+        (``configure``: adaptation rule, coef schedule, bias clip, coupling, band).
 
         Args:
             weight: [B, n, n] (``weight[i_e, i_post, i_pre]``), tau [B, n] (network time
                 units), bias0 [B, n]: decoded parameters (``runner.genome.decode``).
             adapt: [B] int, 1 for adaptive networks.
-            rule: ``ctrnn.settings.RULE_LITERAL`` or ``RULE_RELAX``.
-            coef: Eq. 4's adaptation coefficient; bias_limit: clip (0 = none).
 
         Returns:
-            dict of [B] arrays: ``distance`` (m, float64), ``ended`` (END_*), ``steps``
-            (physics steps run), ``errno`` (physics error code, 0 = ok).
+            dict of arrays: ``distance`` [B] (m, float64), ``ended`` (END_*), ``steps``
+            (physics steps run), ``errno`` (physics error code, 0 = ok), and
+            ``segment_distance`` [B, MAX_KNOTS] (``EpisodeFields``).
         """
         n_total = len(weight)
-        out = {k: [] for k in ("distance", "ended", "steps", "errno")}
+        out = {k: [] for k in ("distance", "ended", "steps", "errno", "segment_distance")}
         for lo in range(0, n_total, self.capacity):
             hi = min(lo + self.capacity, n_total)
-            self.start(
-                weight[lo:hi], tau[lo:hi], bias0[lo:hi], adapt[lo:hi], rule, coef, bias_limit
-            )
+            self.start(weight[lo:hi], tau[lo:hi], bias0[lo:hi], adapt[lo:hi])
             t = 0
             while t < self.n_steps:
                 t = self.advance(t, min(t + LAUNCH_STEPS, self.n_steps))
@@ -436,7 +496,7 @@ class Evaluator:
         pad = np.full((self.capacity - len(a),) + a.shape[1:], fill, dtype=np.float64)
         return np.concatenate([np.asarray(a, dtype=np.float64), pad])
 
-    def start(self, weight, tau, bias0, adapt, rule, coef, bias_limit) -> None:
+    def start(self, weight, tau, bias0, adapt) -> None:
         """Load a batch (at most ``capacity`` networks) and reset the bipeds; then
         ``advance`` runs the warm-up and the steps."""
         b = len(weight)
@@ -444,7 +504,6 @@ class Evaluator:
             raise ValueError(f"{b} networks exceed the capacity {self.capacity}")
         self._batch = b
         n = self.n_neurons
-        self.settings.set(rule=rule, coef=coef, bias_limit=bias_limit)
         self.net.synapse_weight.from_numpy(self._pad(weight, 0.0).astype(np.float32))
         self.net.neuron_tau.from_numpy(self._pad(tau, 1.0).astype(np.float32))
         self.net.neuron_bias.from_numpy(self._pad(bias0, 0.0).astype(np.float32))
@@ -488,4 +547,5 @@ class Evaluator:
             "ended": self.ep.ended.to_numpy()[:b],
             "steps": self.ep.steps.to_numpy()[:b],
             "errno": self.state.errno.to_numpy()[:b],
+            "segment_distance": self.ep.segment_distance.to_numpy()[:b],
         }

@@ -26,7 +26,6 @@ from dataclasses import dataclass
 import numpy as np
 
 import ctrnn
-from ctrnn.settings import RULE_CODES
 from runner import ga, genome
 from runner.episode import END_ERROR, END_HIGH, END_LOW, END_TIME, Evaluator
 from runner.experiments import networks
@@ -83,15 +82,50 @@ def expand_runs(cfg) -> list[RunSpec]:
     return out
 
 
-def score(result: dict, on_termination: str) -> tuple[np.ndarray, np.ndarray]:
-    """(fitness [B] float64 m, failed [B] bool) from ``Evaluator.evaluate``'s output."""
+def score(result: dict, cfg) -> tuple[np.ndarray, np.ndarray]:
+    """(fitness [B] float64 m, failed [B] bool) from ``Evaluator.evaluate``'s output under
+    ``cfg.fitness`` (``kind``, ``on_termination``)."""
+    f = cfg.fitness
     ended = result["ended"]
     failed = ended == END_ERROR
-    fitness = np.maximum(result["distance"], 0.0)
+    if f.kind == "speed_tracking":
+        fitness = speed_tracking(result, cfg)
+    else:
+        fitness = result["distance"].astype(np.float64)
+    fitness = np.maximum(fitness, 0.0)
     fitness[failed] = 0.0
-    if on_termination == "zero":
+    if f.on_termination == "zero":
         fitness[(ended == END_LOW) | (ended == END_HIGH)] = 0.0
     return fitness, failed
+
+
+def segments(cfg) -> np.ndarray:
+    """[K + 1] s: the bounds of the coef schedule's segments in the episode (0, the knots
+    after the first, the episode's end)."""
+    times = list(cfg.ctrnn.schedule.times[1:])
+    return np.array([0.0, *times, cfg.fitness.episode], dtype=np.float64)
+
+
+def segment_walked(result: dict, cfg) -> np.ndarray:
+    """[B, K] m: the distance walked within each segment of the coef schedule (0 in the
+    segments after the episode ended)."""
+    bounds = segments(cfg)
+    k = len(bounds) - 1
+    cum = np.array(result["segment_distance"][:, :k], dtype=np.float64)
+    first_step = np.round(bounds[:-1] / cfg.physics.dt)
+    reached = result["steps"][:, None] > first_step[None, :]
+    for j in range(1, k):  # a segment never reached ends where the one before it did
+        cum[:, j] = np.where(reached[:, j], cum[:, j], cum[:, j - 1])
+    return np.diff(cum, axis=1, prepend=0.0)
+
+
+def speed_tracking(result: dict, cfg) -> np.ndarray:
+    """[B] m: sum over the coef schedule's segments of v T - |d - v T| (d walked in the
+    segment, v its ``fitness.target_speed``, T its length)."""
+    bounds = segments(cfg)
+    commanded = np.asarray(cfg.fitness.target_speed, dtype=np.float64) * np.diff(bounds)
+    walked = segment_walked(result, cfg)
+    return (commanded[None, :] - np.abs(walked - commanded[None, :])).sum(axis=1)
 
 
 def oscillating(cfg, strategy: str, weight, tau, bias0, n_steps: int) -> np.ndarray:
@@ -205,19 +239,10 @@ class Evolution:
         tau = np.concatenate([d[1] for d in decoded])
         bias0 = np.concatenate([d[2] for d in decoded])
         adapt = np.repeat([int(r.strategy == "adaptive") for r in self.runs], pop)
-        c = cfg.ctrnn
         t0 = time.monotonic()
-        result = self.evaluator.evaluate(
-            weight,
-            tau,
-            bias0,
-            adapt,
-            RULE_CODES[c.adaptation],
-            c.coef,
-            c.bias_range if c.clip_bias else 0.0,
-        )
+        result = self.evaluator.evaluate(weight, tau, bias0, adapt)
         eval_s = time.monotonic() - t0
-        fitness, failed = score(result, cfg.fitness.on_termination)
+        fitness, failed = score(result, cfg)
         n_net_steps = cfg.fitness.warmup_steps + self.evaluator.n_steps
         g = self.generation
         told = []

@@ -83,10 +83,29 @@ def _overtakes(ahead: np.ndarray) -> int:
     return n
 
 
+def forward_axis(slope_deg: float) -> np.ndarray:
+    """The ground's walking direction (world, unit): +x tilted up the slope."""
+    a = np.deg2rad(slope_deg)
+    return np.array([np.cos(a), 0.0, np.sin(a)])
+
+
+def step_events(traj, model, contact: np.ndarray, forward: np.ndarray) -> list[tuple[int, int]]:
+    """The steps, time-ordered (frame, foot 0 = left / 1 = right): touchdowns that land
+    after a swing *ahead of the other foot* (a trailing foot's touch, or a sole rocking
+    back onto its heel, lands behind and is no step)."""
+    names = list(model.body_name)
+    feet = [names.index("left_foot"), names.index("right_foot")]
+    foot_fwd = traj.body_pos[:, feet, :] @ forward  # [T+1, 2]
+    steps = []
+    for k in range(2):
+        steps += [(t, k) for t in touchdowns(contact[:, k])
+                  if foot_fwd[t, k] - foot_fwd[t, 1 - k] > OVERTAKE_M]  # fmt: skip
+    return sorted(steps)
+
+
 def measure(traj, model, *, dt: float, slope_deg: float, in_band_whole: bool) -> dict:
     """The gait numbers of one episode (see the module docstring); JSON-ready."""
-    a = np.deg2rad(slope_deg)
-    forward = np.array([np.cos(a), 0.0, np.sin(a)])
+    forward = forward_axis(slope_deg)
     n_frames = len(traj.com)
     duration = (n_frames - 1) * dt
     com_fwd = traj.com @ forward
@@ -104,7 +123,7 @@ def measure(traj, model, *, dt: float, slope_deg: float, in_band_whole: bool) ->
         "duty_factor": None,
         "hip_period_steps": None,
     }
-    hip = _left_hip(model)
+    hip = left_hip(model)
     if hip is not None and n_frames > 8:
         period, _ = analysis.dominant_period(traj.activation[1:, hip], 1.0)
         out["hip_period_steps"] = None if np.isnan(period) else float(period)
@@ -114,16 +133,11 @@ def measure(traj, model, *, dt: float, slope_deg: float, in_band_whole: bool) ->
     names = list(model.body_name)
     feet = [names.index("left_foot"), names.index("right_foot")]
     foot_fwd = traj.body_pos[:, feet, :] @ forward  # [T+1, 2]
-    steps = []
+    steps = step_events(traj, model, contact, forward)
     strides = []
     for k in range(2):
-        # A step: the foot lands after a swing *ahead of the other foot*. A trailing foot's
-        # touch, or a sole rocking back onto its heel, lands behind and is no step.
-        td = [t for t in touchdowns(contact[:, k])
-              if foot_fwd[t, k] - foot_fwd[t, 1 - k] > OVERTAKE_M]  # fmt: skip
-        steps += [(t, k) for t in td]
+        td = [t for t, foot in steps if foot == k]
         strides += list(np.diff(foot_fwd[td, k])) if len(td) > 1 else []
-    steps.sort()
     alternations = _alternations(steps)
     out["steps_left"] = sum(1 for _, k in steps if k == 0)
     out["steps_right"] = sum(1 for _, k in steps if k == 1)
@@ -149,7 +163,7 @@ def classify(
     return "lunger" if gait["distance_m"] >= lunge_distance else "faller"
 
 
-def _left_hip(model) -> int | None:
+def left_hip(model) -> int | None:
     names = list(model.joint_name)
     for i, name in enumerate(names):
         if "hip" in name and "left" in name:

@@ -7,7 +7,8 @@ readings under which walkers evolve). An experiment selects it with
 --profile <name>``). Layers, lowest first: the schema's defaults, the file, the profile,
 ``--set``. One exception keeps an experiment's subject: a key the file sweeps (gives a
 list where one value is expected) keeps the file's list, so Fig. 10 under a profile that
-sets ``ctrnn.coef`` still sweeps coef.
+sets ``ctrnn.coef`` still sweeps coef; likewise a key the file gives as a table where the
+profile gives a number (a ``ctrnn.coef`` schedule) keeps the file's table.
 
 Where ``<name>`` is looked up: a path (it contains ``/`` or ends in ``.toml``) as given;
 else ``profiles/<name>.toml`` beside the experiment file, then this project's
@@ -80,7 +81,10 @@ def apply(raw: dict, file: Path, overrides=()) -> dict:
         if not isinstance(target, dict):
             continue  # the loader reports the file's malformed table
         for key, value in values.items():
-            if isinstance(target.get(key), list) and not isinstance(value, list):
+            mine = target.get(key)
+            if isinstance(mine, list) and not isinstance(value, list):
                 continue  # the file sweeps this key: its subject stays
+            if isinstance(mine, dict) and not isinstance(value, dict):
+                continue  # the file gives this key as a table (a coef schedule): it stays
             target[key] = value
     return out

@@ -26,6 +26,7 @@ import numpy as np
 import taichi as ti
 
 from runner import saved
+from runner.schema_modulation import coef_label
 
 REPLAYS = "replays"
 
@@ -105,19 +106,16 @@ def replay_config(
     return load_config(path, replay_overrides(mass_scale, slope_deg, seconds))
 
 
-def _args(cfg, champ: Champion) -> tuple:
-    from ctrnn.settings import RULE_CODES
-
-    c = cfg.ctrnn
+def _args(cfg, champ: Champion, evaluator) -> tuple:
+    """The champion as ``Evaluator.evaluate`` / ``start`` arguments, ``evaluator`` set to
+    ``cfg`` (its rule, coef schedule and bias clip)."""
+    evaluator.configure(cfg)
     adapt = np.array([int(champ.strategy == "adaptive")])
     return (
         champ.weight[None] if champ.weight.ndim == 2 else champ.weight,
         champ.tau.reshape(1, -1),
         champ.bias0.reshape(1, -1),
         adapt,
-        RULE_CODES[c.adaptation],
-        c.coef,
-        c.bias_range if c.clip_bias else 0.0,
     )
 
 
@@ -145,8 +143,8 @@ def evaluate(cfg, champ: Champion, evaluator=None) -> tuple[float, dict]:
     from runner.evolution import score
 
     evaluator = evaluator or make_evaluator(cfg)
-    result = evaluator.evaluate(*_args(cfg, champ))
-    fitness, _ = score(result, cfg.fitness.on_termination)
+    result = evaluator.evaluate(*_args(cfg, champ, evaluator))
+    fitness, _ = score(result, cfg)
     return float(fitness[0]), result
 
 
@@ -218,7 +216,7 @@ def frames(cfg, champ: Champion, evaluator):
     mass = model.body_mass
     out = {k: [] for k in ("pos", "quat", "com", "act", "q", "cpos", "ccount")}
     buf = _FrameBuffers(model, evaluator)
-    evaluator.start(*_args(cfg, champ))
+    evaluator.start(*_args(cfg, champ, evaluator))
     evaluator.advance(0, 0, begin=True)  # the warm-up: frame 0
     for t in range(evaluator.n_steps + 1):
         if t:
@@ -411,7 +409,7 @@ def replay(
         "slope_deg": cfg.physics.slope_deg,
         "episode_s": cfg.fitness.episode,
         "biped": cfg.physics.biped,
-        "coef": cfg.ctrnn.coef,
+        "coef": coef_label(cfg.ctrnn.coef),
     }
     if not record_frames:
         return info
@@ -425,7 +423,8 @@ def replay(
         f"{champ.fitness:.4f} m){same}; gait: {gait['gait_class']}, "
         f"{gait['steps_left']} + {gait['steps_right']} steps"
         f"\n\nbiped {cfg.physics.biped}, mass x{cfg.physics.mass_scale:g}, slope "
-        f"{cfg.physics.slope_deg:g} deg, {cfg.fitness.episode:g} s, coef {cfg.ctrnn.coef:g}\n"
+        f"{cfg.physics.slope_deg:g} deg, {cfg.fitness.episode:g} s, "
+        f"coef {coef_label(cfg.ctrnn.coef)}\n"
     )
     recording.write_replay(rrd, evaluator.model, traj, cfg.physics.slope_deg, name, info=text)
     trajectory.save(RunDir(rrd.parent), f"{rrd.stem}.npz", evaluator.model, traj, **info)

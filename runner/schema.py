@@ -20,7 +20,8 @@ from physics import api as _physics_api
 from runner import config as _config
 from runner import config_sweep
 from runner.config import meta
-from runner.experiments import EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS
+from runner.experiments import EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS
+from runner.schema_modulation import CoefSchedule, Modulation, as_schedule
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 _NTU = "network time units"
@@ -95,10 +96,13 @@ class CTRNN:
         default="literal",
         metadata=meta(doc="adaptive bias rule: literal (Eq. 4 as printed) or relax"),
     )
-    coef: float = field(
+    coef: float | CoefSchedule = field(
         default=0.01,
         metadata=meta(
-            doc="bias adaptation rate (Eq. 4), applied per Euler step", unit="1/step", ge=0
+            doc="bias adaptation rate (Eq. 4), applied per Euler step; or a schedule over "
+            "episode time, {times = [0, 4], values = [0.3, 0.6]} (runner/schema_modulation.py)",
+            unit="1/step",
+            ge=0,
         ),
     )
     clip_bias: bool = field(default=False, metadata=meta(doc="clip adapted biases to +-bias_range"))
@@ -114,6 +118,16 @@ class CTRNN:
             le=10,
         ),
     )
+
+    @property
+    def schedule(self) -> CoefSchedule:
+        """coef as a schedule (a number is a one-knot schedule)."""
+        return as_schedule(self.coef)
+
+    @property
+    def coef0(self) -> float:
+        """coef at the episode's start (and of the network-only studies)."""
+        return self.schedule.values[0]
 
     @property
     def tau_min(self) -> float:
@@ -399,24 +413,52 @@ class Fitness:
             doc="score of an episode ended by the height bounds: the distance walked so far, or 0"
         ),
     )
+    kind: Literal["distance", "speed_tracking"] = field(
+        default="distance",
+        metadata=meta(
+            doc="distance: the forward distance walked (Sect. 6); speed_tracking: follow "
+            "target_speed through the segments of the ctrnn.coef schedule, score = sum over "
+            "segments of v T - |d - v T| (d walked, v T commanded; the commanded distance "
+            "when followed exactly)"
+        ),
+    )
+    target_speed: tuple[float, ...] = field(
+        default=(),
+        metadata=meta(
+            doc="speed_tracking: the commanded forward speed in each segment of the ctrnn.coef "
+            "schedule, one per knot",
+            unit="m/s",
+            ge=0,
+        ),
+    )
 
     def check(self) -> list[tuple[str, str]]:
+        errors = []
         if self.height_hi <= self.height_lo:
-            return [("height_hi", f"must be > height_lo = {self.height_lo}, got {self.height_hi}")]
-        return []
+            errors.append(
+                ("height_hi", f"must be > height_lo = {self.height_lo}, got {self.height_hi}")
+            )
+        if self.kind == "speed_tracking" and not self.target_speed:
+            errors.append(
+                ("target_speed", "fitness.kind = 'speed_tracking' needs one speed per knot")
+            )
+        if self.kind != "speed_tracking" and self.target_speed:
+            errors.append(("target_speed", "acts only with fitness.kind = 'speed_tracking'"))
+        return errors
 
 
 @dataclass(frozen=True)
 class Coupling:
     """Neuron outputs to joint motors, one neuron per joint (Sect. 5, Fig. 4)."""
 
-    mapping: Literal["velocity", "servo", "spring"] = field(
+    mapping: Literal["velocity", "servo", "servo_stand", "spring"] = field(
         default="servo",
         metadata=meta(
             doc="velocity: target rate = max_velocity (2 o - 1); servo: target angle "
-            "lo + o (hi - lo), rate = gain (target - q) clamped to +-max_velocity; spring: "
-            "a torsional spring-damper toward that target angle (stiffness, damping), torque "
-            "bounded by physics.motor_max_torque"
+            "lo + o (hi - lo), rate = gain (target - q) clamped to +-max_velocity; "
+            "servo_stand: the servo with o = 1/2 at the standing pose (q = 0), linear from "
+            "lo to 0 and from 0 to hi; spring: a torsional spring-damper toward the servo's "
+            "target angle (stiffness, damping), torque bounded by physics.motor_max_torque"
         ),
     )
     max_velocity: float = field(
@@ -493,6 +535,9 @@ class Config:
     analysis: Analysis = field(
         default_factory=Analysis, metadata=meta(doc="measurements on evolved champions")
     )
+    modulation: Modulation = field(
+        default_factory=Modulation, metadata=meta(doc="run-time gait modulation study")
+    )
     sweep: tuple[tuple[str, tuple], ...] = field(
         default=(),
         init=False,
@@ -557,6 +602,23 @@ class Config:
                 errors.append(
                     (f"{key}.window", f"must be at least ctrnn.dt = {self.ctrnn.dt}, got {window}")
                 )
+        if isinstance(self.ctrnn.coef, CoefSchedule) and self.experiment.kind not in EPISODE_KINDS:
+            errors.append(
+                (
+                    "ctrnn.coef",
+                    f"a schedule acts in episodes only ({', '.join(EPISODE_KINDS)}); "
+                    f"experiment.kind {self.experiment.kind!r} needs a number",
+                )
+            )
+        knots = len(self.ctrnn.schedule.times)
+        if self.fitness.target_speed and len(self.fitness.target_speed) != knots:
+            errors.append(
+                (
+                    "fitness.target_speed",
+                    f"needs one speed per knot of ctrnn.coef ({knots}), "
+                    f"got {len(self.fitness.target_speed)}",
+                )
+            )
         if self.experiment.kind in EVOLUTION_KINDS and self.ctrnn.n_neurons != (
             self.physics.n_joints
         ):

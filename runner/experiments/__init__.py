@@ -34,6 +34,7 @@ EXPERIMENTS: dict[str, str | Experiment] = {
     "table2_strategies": "runner.experiments.table2:run",
     "paper_evolution": "runner.experiments.paper:run",
     "walkers_screen": "runner.experiments.screen:run",
+    "modulation": "runner.experiments.modulation:run",
 }
 
 # Kinds that take a sweep (a list of values where one is expected; runner.config_sweep):
@@ -41,6 +42,8 @@ EXPERIMENTS: dict[str, str | Experiment] = {
 SWEEP_KINDS: tuple[str, ...] = ("paper_evolution", "walkers_screen")
 # Kinds that evolve controllers for a body: one CTRNN neuron per actuated joint.
 EVOLUTION_KINDS: tuple[str, ...] = ("table2_strategies", "paper_evolution", "walkers_screen")
+# Kinds that run episodes of a body (where a coef schedule acts).
+EPISODE_KINDS: tuple[str, ...] = EVOLUTION_KINDS + ("modulation",)
 
 
 def resolve(kind: str) -> Experiment:

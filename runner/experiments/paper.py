@@ -47,6 +47,7 @@ from runner.config_sweep import dirname
 from runner.episode import END_NAMES
 from runner.evolution import Evolution, expand_runs
 from runner.experiments import networks, table2
+from runner.schema_modulation import coef_label
 
 REPLAYS = "replays"
 
@@ -88,7 +89,8 @@ def evolve_and_measure(point, top, progress, names: dict) -> dict:
         "biped": cfg.physics.biped,
         "mass_scale": cfg.physics.mass_scale,
         "slope_deg": cfg.physics.slope_deg,
-        "coef": cfg.ctrnn.coef,
+        "coef": cfg.ctrnn.coef0,
+        "coef_schedule": coef_label(cfg.ctrnn.coef),
         "physics_dt": cfg.physics.dt,
     }
     if cfg.analysis.replay_frames:

@@ -22,6 +22,7 @@ import numpy as np
 
 from runner import figures_evolution, saved, stats
 from runner.evolution import HISTORY_COLUMNS, Evolution
+from runner.schema_modulation import coef_label
 
 PAPER = {  # Table 2: mean and standard deviation over 50 runs at generation 120
     "random": {"best": (1.538, 0.498), "average": (1.282, 0.436)},
@@ -107,7 +108,7 @@ def write_tables(rundir, evolution: Evolution, summary: dict, test_rows: list[di
         f"{evo.runs} runs x {evo.population} individuals x {evolution.generation} generations "
         f"per strategy; biped {evolution.cfg.physics.biped!r}, slope "
         f"{evolution.cfg.physics.slope_deg} deg; adaptation rule "
-        f"{evolution.cfg.ctrnn.adaptation!r}, coef {evolution.cfg.ctrnn.coef}. "
+        f"{evolution.cfg.ctrnn.adaptation!r}, coef {coef_label(evolution.cfg.ctrnn.coef)}. "
         "Mean ± sample sd over runs; the paper: 50 runs x 100 x 120.",
         "",
         "| strategy | best (ours) | best (paper) | average (ours) | average (paper) "

@@ -28,6 +28,7 @@ from runner.experiments import table2
 from runner.progress import Progress
 from runner.rundir import RunDir
 from runner.schema import load_config
+from runner.schema_modulation import CoefSchedule
 
 ROOT = Path(__file__).resolve().parents[2]
 TOY = """
@@ -101,7 +102,7 @@ def _networks(n: int, seed: int = 0):
 
 def _evaluate(ev, nets, index):
     w, tau, b, a = nets
-    return ev.evaluate(w[index], tau[index], b[index], a[index], 1, 0.01, 0.0)
+    return ev.evaluate(w[index], tau[index], b[index], a[index])
 
 
 def test_episode_is_batch_invariant_bit_for_bit(toy):
@@ -137,16 +138,37 @@ def test_height_band_of_the_base_body(toy):
     assert np.all(res["steps"][res["ended"] == END_TIME] == ev.n_steps)
 
 
-def test_score_rules():
+def test_score_rules(tmp_path):
+    cfg = toy_config(tmp_path)
     result = {
         "distance": np.array([1.5, -0.4, 2.0, 0.7, 0.9]),
         "ended": np.array([END_TIME, END_TIME, END_ERROR, END_LOW, END_HIGH]),
     }
-    fit, failed = score(result, "distance")
+    fit, failed = score(result, cfg)
     np.testing.assert_array_equal(fit, [1.5, 0.0, 0.0, 0.7, 0.9])
     np.testing.assert_array_equal(failed, [False, False, True, False, False])
-    fit, _ = score(result, "zero")
+    fit, _ = score(result, _with(cfg, fitness={"on_termination": "zero"}))
     np.testing.assert_array_equal(fit, [1.5, 0.0, 0.0, 0.0, 0.0])
+
+
+def test_speed_tracking_score(tmp_path):
+    """Segments [0, 0.1) and [0.1, 0.3) s commanded at 1 and 2 m/s: 0.1 m and 0.4 m."""
+    cfg = _with(
+        toy_config(tmp_path),
+        ctrnn={"coef": CoefSchedule((0.0, 0.1), (0.01, 0.02))},
+        fitness={"kind": "speed_tracking", "target_speed": (1.0, 2.0)},
+    )
+    pad = np.zeros((3, 14))
+    result = {
+        "distance": np.array([0.5, 0.05, 0.3]),
+        "ended": np.array([END_TIME, END_LOW, END_TIME]),
+        "steps": np.array([30, 5, 30]),
+        "segment_distance": np.hstack([[[0.1, 0.5], [0.05, 0.0], [0.3, 0.3]], pad]),
+    }
+    fit, _ = score(result, cfg)
+    # followed exactly; fell in the first segment after 0.05 m (the second walks 0 of
+    # 0.4 m); 0.3 m in the first segment and none in the second: 0.1 - 0.2 + 0 < 0 -> 0
+    np.testing.assert_allclose(fit, [0.5, 0.05, 0.0], atol=1e-12)
 
 
 def _evolve(cfg, ev, path) -> Evolution:

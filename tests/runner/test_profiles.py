@@ -46,6 +46,12 @@ def test_profile_keeps_the_files_sweep(tmp_path):
     assert cfg.physics.foot_segment_length == 0.1
 
 
+def test_profile_keeps_the_files_schedule(tmp_path):
+    cfg = load_config(_files(tmp_path, coef="{times = [0, 4], values = [0.3, 0.6]}"))
+    assert cfg.ctrnn.coef.values == (0.3, 0.6)
+    assert cfg.physics.foot_segment_length == 0.1
+
+
 def test_unknown_profile_is_one_line_and_exit_2(tmp_path, capsys):
     path = _files(tmp_path, profile='profile = "nope"')
     with pytest.raises(ConfigError) as e:
