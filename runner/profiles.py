@@ -12,10 +12,12 @@ profile gives a number (a ``ctrnn.coef`` schedule) keeps the file's table.
 
 Where ``<name>`` is looked up: a path (it contains ``/`` or ends in ``.toml``) as given;
 else ``profiles/<name>.toml`` beside the experiment file, then this project's
-``experiments/profiles/<name>.toml`` (so a run directory's resolved ``config.toml``,
-which keeps ``experiment.profile``, loads again; the profile's values equal the resolved
-ones unless the profile file changed, which ``cpg resume`` then refuses as another
-config).
+``experiments/profiles/<name>.toml``.
+
+A resolved config (a run's ``config.toml``, a champion file: ``experiment.resolved =
+true``, written by ``runner.schema.dump_config``) keeps ``experiment.profile`` as a record
+only: its values are final (a ``--set`` or a sweep point may have changed a key the
+profile sets), so the profile is not laid over them again.
 """
 
 from __future__ import annotations
@@ -63,8 +65,9 @@ def locate(name: str, file: Path) -> Path:
 def apply(raw: dict, file: Path, overrides=()) -> dict:
     """``raw`` with its profile's values laid over it (see the module docstring)."""
     name = _name(raw, overrides)
-    if not name:
-        return raw
+    experiment = raw.get("experiment")
+    if not name or (isinstance(experiment, dict) and experiment.get("resolved") is True):
+        return raw  # no profile, or a resolved config whose values are final
     path = locate(name, file)
     profile, _ = read_toml(path)
     errors = []

@@ -11,6 +11,7 @@ Santos & Campo 2012, Sect. 2-3 (Eqs. 1-4) and Figs. 1-2.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,6 +53,13 @@ class Experiment:
         metadata=meta(
             doc="a named reading laid over this file before --set (runner/profiles.py): "
             "experiments/profiles/<profile>.toml, e.g. walkable; empty: none"
+        ),
+    )
+    resolved: bool = field(
+        default=False,
+        metadata=meta(
+            doc="true in a run's config.toml and a champion file (cpg writes it): every value "
+            "is final, so the profile it names is a record and is not laid over them again"
         ),
     )
 
@@ -663,5 +671,11 @@ def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -
 
 
 def dump_config(cfg: Config) -> str:
-    """The resolved config as TOML (loads back to an equal ``Config``)."""
-    return _config.dump_toml(cfg, header="Resolved configuration (every field, defaults included).")
+    """The resolved config as TOML, marked ``experiment.resolved = true`` (loads back to
+    ``cfg`` so marked, its profile not laid again over values that a --set or a sweep
+    point may have changed)."""
+    final = dataclasses.replace(cfg, experiment=dataclasses.replace(cfg.experiment, resolved=True))
+    object.__setattr__(final, "sweep", cfg.sweep)  # not an init field: replace drops it
+    return _config.dump_toml(
+        final, header="Resolved configuration (every field, defaults included)."
+    )

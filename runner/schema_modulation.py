@@ -131,6 +131,8 @@ class Modulation:
             "experiments/champions/fig6_flat_walker.toml",
             "experiments/champions/fig7_slope_walker.toml",
             "experiments/champions/table2_center_crossing_walker.toml",
+            "experiments/champions/modulation_ramp_walker.toml",
+            "experiments/champions/modulation_step_lunger.toml",
         ),
         metadata=meta(
             doc="champion files (cpg champion) replayed with their own configs; a path is "
@@ -165,13 +167,17 @@ class Modulation:
         default=(
             ModulationSchedule("step_up", CoefSchedule((0.0, 4.0), (0.3, 0.35))),
             ModulationSchedule("step_down", CoefSchedule((0.0, 4.0), (0.3, 0.25))),
-            ModulationSchedule("ramp", CoefSchedule((0.0, 2.0, 6.0), (0.3, 0.3, 0.4), "linear")),
-            ModulationSchedule("command", CoefSchedule((0.0, 4.0), (0.3, 0.6)), (0.8, 1.4)),
+            ModulationSchedule(
+                "command_ramp",
+                CoefSchedule((0.0, 2.0, 6.0), (0.3, 0.3, 0.4), "linear"),
+                (1.0, 1.2, 1.4),
+            ),
+            ModulationSchedule("command_step", CoefSchedule((0.0, 4.0), (0.3, 0.4)), (1.0, 1.4)),
         ),
         metadata=meta(doc="coef schedules, one [[modulation.schedules]] each"),
     )
     strip: str = field(
-        default="command",
+        default="command_ramp",
         metadata=meta(doc="the schedule whose first change gets the time-strip figure"),
     )
 

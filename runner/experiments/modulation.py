@@ -240,7 +240,8 @@ def _slope(rows: list[dict], key: str) -> float | None:
     if len(pts) < 2 or len({c for c, _ in pts}) < 2:
         return None
     x, y = np.array(pts).T
-    return float(np.polyfit(x, y, 1)[0])
+    slope = float(np.polyfit(x, y, 1)[0])
+    return 0.0 if abs(slope) < 1e-9 else slope  # a coef-blind gait: exactly flat
 
 
 def _fmt(v, spec: str) -> str:

@@ -250,12 +250,18 @@ def write_tables(rundir, cfg, results: list[dict]) -> list[dict]:
         for res in results for c in res["champions"]
     ]  # fmt: skip
     rundir.write_csv("tables/champions.csv", champs)
-    evo = cfg.evolution
+    evo, f = cfg.evolution, cfg.fitness
+    fitness = f"distance walked in {f.episode:g} s (m)"
+    if f.kind == "speed_tracking":
+        fitness = (
+            f"speed tracking under coef {coef_label(cfg.ctrnn.coef)} for "
+            f"{', '.join(f'{v:g}' for v in f.target_speed)} m/s (m; sum of v T - |d - v T|)"
+        )
     lines = [
         f"# {cfg.experiment.name}: per sweep point (claim {cfg.analysis.claim or '-'})",
         "",
         f"{evo.runs} runs x {evo.population} individuals x {evo.generations} generations per "
-        f"point and strategy; fitness = distance walked in {cfg.fitness.episode:g} s (m), "
+        f"point and strategy; fitness = {fitness}, "
         "mean ± sd over runs at the last generation. Gait classes of the runs' champions "
         "(runner.gait): walkers ran the whole episode in the height band with "
         f">= {cfg.analysis.walker_steps} alternating steps and walked >= "

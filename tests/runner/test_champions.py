@@ -1,12 +1,14 @@
-"""The committed walker champions (experiments/champions/*.toml) are still walkers.
+"""The committed champions (experiments/champions/*.toml) keep their gait: the walkers
+(``*_walker.toml``) are still walkers.
 
 Each file is a champion's decoded network plus the resolved config it evolved under
-(``cpg champion``); replayed by the evaluation kernel, its gait must still be a walker
-(``runner.gait``: 8 s in the height band, >= 6 alternating steps, >= 2 m) and its
-fitness the committed one. A change of the physics, the network or the episode that
-breaks walking fails here. The simple-biped champions share one compiled kernel (a few
-minutes cold, then the offline cache); the complete biped's kernel is another, larger
-compile, so its check is marked ``slow``.
+(``cpg champion``); replayed by the evaluation kernel, its gait class must be the
+committed one, a walker for every ``*_walker.toml`` (``runner.gait``: 8 s in the height
+band, >= 6 alternating steps, >= 2 m), and its fitness the committed one. A change of
+the physics, the network or the episode that breaks walking fails here. The simple-biped
+champions share one compiled kernel (a few minutes cold, then the offline cache); the
+complete biped's kernel is another, larger compile, so its check is marked ``slow``, as are
+the champions kept for a study that are no walkers (``modulation_step_lunger``).
 """
 
 from __future__ import annotations
@@ -31,22 +33,28 @@ def _complete(path: Path) -> bool:
 
 @pytest.mark.parametrize(
     "path",
-    [pytest.param(p, marks=pytest.mark.slow) if _complete(p) else p for p in CHAMPIONS],
+    [
+        p
+        if p.stem.endswith("_walker") and not _complete(p)
+        else pytest.param(p, marks=pytest.mark.slow)
+        for p in CHAMPIONS
+    ],
     ids=[p.stem for p in CHAMPIONS],
 )
-def test_committed_champion_still_walks(path):
+def test_committed_champion_keeps_its_gait(path):
     cfg, champ, committed = replay.load_champion_file(path)
     evaluator = replay.make_evaluator(cfg)
     fitness, result = replay.evaluate(cfg, champ, evaluator)
     gait = replay.gait_of(cfg, champ, evaluator, int(result["ended"][0]))
-    assert gait["gait_class"] == "walker", gait
-    assert committed["gait_class"] == "walker"
+    assert gait["gait_class"] == committed["gait_class"], gait
+    if path.stem.endswith("_walker"):
+        assert gait["gait_class"] == "walker", gait
     assert fitness == pytest.approx(champ.fitness, rel=_TOL_DISTANCE_REL)
 
 
 def test_there_are_walker_champions_for_flat_slope_and_complete():
     kinds = set()
-    for p in CHAMPIONS:
+    for p in (p for p in CHAMPIONS if p.stem.endswith("_walker")):
         text = p.read_text()
         kinds.add("complete" if _complete(p) else "slope" if "slope_deg = 8.6" in text else "flat")
-    assert kinds >= {"flat", "slope"}
+    assert kinds >= {"flat", "slope", "complete"}

@@ -6,7 +6,7 @@ import pytest
 
 from runner import cli
 from runner.config import ConfigError
-from runner.schema import load_config
+from runner.schema import dump_config, load_config, sweep_points
 
 EXP = """
 [experiment]
@@ -50,6 +50,20 @@ def test_profile_keeps_the_files_schedule(tmp_path):
     cfg = load_config(_files(tmp_path, coef="{times = [0, 4], values = [0.3, 0.6]}"))
     assert cfg.ctrnn.coef.values == (0.3, 0.6)
     assert cfg.physics.foot_segment_length == 0.1
+
+
+def test_a_resolved_config_keeps_its_values_over_its_profile(tmp_path):
+    """A run's config.toml names its profile but is not laid under it again: a --set or a
+    sweep point that changed a key the profile sets keeps its value on reload."""
+    cfg = load_config(_files(tmp_path), ["ctrnn.coef=0.2"])
+    (tmp_path / "config.toml").write_text(dump_config(cfg))
+    again = load_config(tmp_path / "config.toml")
+    assert again.ctrnn.coef == 0.2 and again.physics.foot_segment_length == 0.1
+    assert again.experiment.profile == "p" and again.experiment.resolved
+    assert dump_config(again) == dump_config(cfg)
+    (point,) = [c for _, c in sweep_points(load_config(_files(tmp_path, coef="[0.01, 0.1]")))][:1]
+    (tmp_path / "point.toml").write_text(dump_config(point))
+    assert load_config(tmp_path / "point.toml").ctrnn.coef == 0.01
 
 
 def test_unknown_profile_is_one_line_and_exit_2(tmp_path, capsys):
