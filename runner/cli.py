@@ -11,36 +11,23 @@ replay, view, figures, report, bench) the same way.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
-import signal
 import sys
-import threading
-import time
-import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
 from runner import commands_see as see
 from runner import report, resume
-from runner.config import ConfigError
+from runner.execute import EXIT_FAILED, EXIT_OK, EXIT_USAGE, _err, _load, execute
 from runner.experiments import EXPERIMENTS, resolve
-from runner.progress import Progress
 from runner.rundir import (
-    CONFIG,
-    MANIFEST,
-    RESULTS,
     RunDir,
     RunDirError,
     default_path,
-    new_manifest,
-    now_iso,
 )
-from runner.schema import Config, dump_config, load_config
-
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+from runner.schema import dump_config
 
 
 def _version() -> str:
@@ -48,20 +35,6 @@ def _version() -> str:
         return metadata.version("cpg-biped")
     except metadata.PackageNotFoundError:
         return "unknown"
-
-
-def _err(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
-
-
-def _load(path: str, overrides: Sequence[str]) -> Config | None:
-    """The validated config, or None after printing every error to stderr."""
-    try:
-        return load_config(path, list(overrides))
-    except ConfigError as e:
-        for line in e.messages:
-            _err(line)
-        return None
 
 
 class _ProfileAction(argparse.Action):
@@ -165,75 +138,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         _err(f"cpg: {e}")
         return EXIT_USAGE
     return execute(cfg, rundir, experiment, args.argv, quiet=args.quiet)
-
-
-def execute(
-    cfg: Config,
-    rundir: RunDir,
-    experiment: Callable[..., Mapping],
-    argv: Sequence[str],
-    quiet: bool = False,
-) -> int:
-    """Run ``experiment`` in ``rundir``: config and manifest first, results,
-    timings and status after. Returns the exit status."""
-    from runner.taichi_env import init_taichi
-
-    start = time.monotonic()
-    rundir.write_text(CONFIG, dump_config(cfg))
-    e = cfg.experiment
-    rundir.write_json(MANIFEST, new_manifest(e.seed, e.kind, e.name, argv))
-    progress = Progress(quiet=quiet)
-    timings: dict[str, object] = {}
-
-    def finish(status: str, **fields: object) -> None:
-        timings["phases_s"] = progress.timings
-        timings["total_s"] = time.monotonic() - start
-        rundir.update_manifest(status=status, finished=now_iso(), timings=timings, **fields)
-
-    try:
-        with _sigterm_as_interrupt():
-            t0 = time.monotonic()
-            init_taichi(e.threads, quiet=quiet)
-            timings["taichi_init_s"] = time.monotonic() - t0
-            results = experiment(cfg, rundir, progress)
-        if results is None:
-            results = {}
-        if not isinstance(results, Mapping):
-            raise TypeError(f"experiment returned {type(results).__name__}, expected a dict")
-        rundir.write_json(RESULTS, results)
-        from runner.recorders import record_after_run  # rerun loads only when needed
-
-        record_after_run(rundir, progress)
-    except KeyboardInterrupt:
-        finish("interrupted", error="KeyboardInterrupt")
-        progress.error(f"cpg: interrupted; partial run in {rundir.path}")
-        return EXIT_INTERRUPTED
-    except Exception as exc:
-        message = f"{type(exc).__name__}: {exc}".splitlines()[0]
-        rundir.write_text("error.log", traceback.format_exc())
-        finish("failed", error=message)
-        progress.error(f"cpg: run failed: {message} (traceback in {rundir.path / 'error.log'})")
-        return EXIT_FAILED
-    finish("complete")
-    progress.log(f"run complete: {rundir.path}")
-    return EXIT_OK
-
-
-@contextlib.contextmanager
-def _sigterm_as_interrupt():
-    """Treat SIGTERM (a scheduler's kill) like Ctrl-C, so the manifest says so."""
-
-    def raise_interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGTERM, raise_interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 # ---------------------------------------------------------------------------

@@ -19,10 +19,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+from runner.screenshot import rerun_command
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -89,25 +90,6 @@ def _args_view(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="with --screenshot: seconds to wait before it (default 0.5)",
     )
-
-
-def rerun_command() -> list[str]:
-    """The rerun executable: the ``rerun_cli`` package's binary itself (signals
-    reach it, not a Python wrapper), else the CLI next to this Python, else on
-    PATH, else ``python -m rerun``."""
-    try:
-        import rerun_cli
-
-        exe = Path(rerun_cli.__file__).parent / "rerun"
-        if exe.is_file():
-            return [str(exe)]
-    except ImportError:
-        pass
-    here = Path(sys.executable).parent / "rerun"
-    if here.is_file():
-        return [str(here)]
-    found = shutil.which("rerun")
-    return [found] if found else [sys.executable, "-m", "rerun"]
 
 
 def recordings_of(target: str | Path) -> list[Path]:

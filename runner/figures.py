@@ -2,8 +2,8 @@
 
 Each function reads arrays an experiment already wrote (or is writing) and
 saves ``figures/<name>.png`` and ``figures/<name>.svg``; nothing here
-simulates. Metadata is pinned (no software version or date in the PNG, no
-date and a fixed hash salt in the SVG), so the same data gives the same bytes.
+simulates; ``runner.plotting.save`` pins the metadata, so the same data gives the
+same bytes.
 ``regenerate`` redraws a run directory's figures (``cpg figures``).
 """
 
@@ -11,27 +11,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from runner import saved  # noqa: E402
-
-_PNG_META = {"Software": None}
-_SVG_META = {"Date": None, "Creator": None}
-_DPI = 110
-FORMATS = ("png", "svg")
-
-
-def _save(rundir, fig, name: str) -> None:
-    with plt.rc_context({"svg.hashsalt": "cpg-biped", "svg.fonttype": "none"}):
-        for fmt in FORMATS:
-            meta = _PNG_META if fmt == "png" else _SVG_META
-            with rundir.atomic_path(f"figures/{name}.{fmt}") as tmp:
-                fig.savefig(tmp, format=fmt, dpi=_DPI, metadata=meta)
-    plt.close(fig)
+from runner import saved
+from runner.plotting import FORMATS, plt, save
 
 
 def example_starts(rows: list[dict], variant: str, n: int = 3) -> list[int]:
@@ -74,7 +57,7 @@ def fig1(rundir, data: dict, rows: list[dict]) -> None:
         ax.set_ylabel(f"output of node {j}")
     fig.suptitle("Fig. 1: robustness against initial conditions (o start, ■ end)")
     fig.tight_layout()
-    _save(rundir, fig, "fig1")
+    save(rundir, fig, "fig1")
 
 
 def fig2(rundir, data: dict, variances: list[float]) -> None:
@@ -96,7 +79,7 @@ def fig2(rundir, data: dict, variances: list[float]) -> None:
             ax.set_ylabel(f"node {j}", fontsize=7)
     fig.suptitle("Fig. 2: the adaptive network under Gaussian node noise")
     fig.tight_layout()
-    _save(rundir, fig, "fig2")
+    save(rundir, fig, "fig2")
 
 
 _CENSUS_ORDER = ("random", "center_crossing", "adaptive_literal", "adaptive_relax", "adaptive")
@@ -126,7 +109,7 @@ def census(rundir, settings: list[dict]) -> None:
     ax.legend(fontsize=8)
     ax.set_title("Oscillation census (Mathayomchan & Beer 2002 protocol)")
     fig.tight_layout()
-    _save(rundir, fig, "census")
+    save(rundir, fig, "census")
 
 
 # ---------------------------------------------------------------------------

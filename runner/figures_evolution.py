@@ -11,7 +11,7 @@
 The functions take arrays (``curves``: ``{label: {"best": [runs, gens],
 "mean": [runs, gens]}}``; trajectories: ``runner.recording.BipedTrajectory``
 with its ``physics.model.BipedModel``); ``runner.saved`` reads them from a run
-directory. Saving goes through ``runner.figures._save`` (PNG and SVG, pinned
+directory. Saving goes through ``runner.plotting.save`` (PNG and SVG, pinned
 metadata).
 """
 
@@ -22,8 +22,7 @@ import json
 import numpy as np
 
 from physics.model import quat_to_mat
-from runner import figures
-from runner.figures import plt
+from runner.plotting import plt, save
 from runner.recording import node_groups
 
 _STRATEGY_TITLES = {
@@ -63,7 +62,7 @@ def fig5(rundir, curves: dict[str, dict[str, np.ndarray]], name: str = "fig5") -
     axes[0, 0].legend(fontsize=8, loc="upper left")
     fig.suptitle("Fig. 5: fitness per generation (mean over runs, band: one std)", fontsize=10)
     fig.tight_layout()
-    figures._save(rundir, fig, name)
+    save(rundir, fig, name)
 
 
 def _last(runs: np.ndarray) -> np.ndarray:
@@ -97,7 +96,7 @@ def fig10(rundir, sweep: dict[float, dict[str, np.ndarray]], name: str = "fig10"
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    figures._save(rundir, fig, name)
+    save(rundir, fig, name)
 
 
 # ---------------------------------------------------------------------------
@@ -191,7 +190,7 @@ def filmstrip(
     _activation_axes(bottom, model, traj, steps[0], steps[-1] + 1, others=model.n_joints > 6)
     for k in steps:
         bottom.axvline(k, color="0.85", lw=0.8, zorder=0)
-    figures._save(rundir, fig, name)
+    save(rundir, fig, name)
 
 
 def _activation_axes(ax, model, traj, lo: int, hi: int, others: bool = False) -> None:
@@ -226,7 +225,7 @@ def fig9(rundir, model, trajs: dict[float, object], n_steps: int = 200, name: st
         ax.set_title(f"coef = {coef:g}", fontsize=9)
     fig.suptitle("Fig. 9: hip (solid) and knee (dashed) node activations", fontsize=10)
     fig.tight_layout()
-    figures._save(rundir, fig, name)
+    save(rundir, fig, name)
 
 
 # ---------------------------------------------------------------------------

@@ -33,34 +33,35 @@ def _args_resume(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_resume(args: argparse.Namespace) -> int:
-    from runner import cli
+    from runner import execute as run
+    from runner.experiments import resolve
 
     path = Path(args.dir)
     if not (path / CONFIG).is_file():
-        cli._err(f"cpg: {path}: no {CONFIG}; not a run directory")
-        return cli.EXIT_USAGE
+        run._err(f"cpg: {path}: no {CONFIG}; not a run directory")
+        return run.EXIT_USAGE
     # A sweep checkpoints each point in points/<label>/ (runner.sweep).
     if not (path / CHECKPOINT).is_file() and not any(path.glob(f"points/*/{CHECKPOINT}")):
-        cli._err(f"cpg: {path}: no {CHECKPOINT}; nothing to resume (use cpg run)")
-        return cli.EXIT_USAGE
+        run._err(f"cpg: {path}: no {CHECKPOINT}; nothing to resume (use cpg run)")
+        return run.EXIT_USAGE
     previous = []
     if (path / PREVIOUS).is_file():
         previous = json.loads((path / PREVIOUS).read_text(encoding="utf-8"))
     if (path / MANIFEST).is_file():
         old = json.loads((path / MANIFEST).read_text(encoding="utf-8"))
         if old.get("status") == "complete" and not args.remeasure:
-            cli._err(f"cpg: {path}: the run is already complete (--remeasure to measure again)")
-            return cli.EXIT_USAGE
+            run._err(f"cpg: {path}: the run is already complete (--remeasure to measure again)")
+            return run.EXIT_USAGE
         old.pop("previous_manifests", None)
         previous.append(old)
-    cfg = cli._load(str(path / CONFIG), [])
+    cfg = run._load(str(path / CONFIG), [])
     if cfg is None:
-        return cli.EXIT_USAGE
+        return run.EXIT_USAGE
     try:
-        experiment = cli.resolve(cfg.experiment.kind)
+        experiment = resolve(cfg.experiment.kind)
     except (ImportError, AttributeError) as e:
-        cli._err(f"cpg: experiment {cfg.experiment.kind!r} is not available: {e}")
-        return cli.EXIT_FAILED
+        run._err(f"cpg: experiment {cfg.experiment.kind!r} is not available: {e}")
+        return run.EXIT_FAILED
     rundir = RunDir(path)
     if args.remeasure:
         # A sweep point with results.json counts as done (runner.sweep): drop them, so
@@ -69,6 +70,6 @@ def cmd_resume(args: argparse.Namespace) -> int:
             done.unlink(missing_ok=True)
     # Written before the attempt, so a resume that is killed in turn keeps the chain.
     rundir.write_json(PREVIOUS, previous)
-    status = cli.execute(cfg, rundir, experiment, args.argv, quiet=args.quiet)
+    status = run.execute(cfg, rundir, experiment, args.argv, quiet=args.quiet)
     rundir.update_manifest(previous_manifests=previous)
     return status

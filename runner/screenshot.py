@@ -15,13 +15,35 @@ is killed on exit.
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import socket
 import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
+
+
+def rerun_command() -> list[str]:
+    """The rerun executable: the ``rerun_cli`` package's binary itself (signals
+    reach it, not a Python wrapper), else the CLI next to this Python, else on
+    PATH, else ``python -m rerun``."""
+    try:
+        import rerun_cli
+
+        exe = Path(rerun_cli.__file__).parent / "rerun"
+        if exe.is_file():
+            return [str(exe)]
+    except ImportError:
+        pass
+    here = Path(sys.executable).parent / "rerun"
+    if here.is_file():
+        return [str(here)]
+    found = shutil.which("rerun")
+    return [found] if found else [sys.executable, "-m", "rerun"]
+
 
 _LOG_TAIL = 6
 
@@ -89,8 +111,6 @@ class HeadlessViewer:
 
     def _start(self) -> None:
         from rerun.experimental import ViewerClient
-
-        from runner.commands_see import rerun_command
 
         env = dict(os.environ)
         runtime = Path(self._tmp.name) / "xdg"

@@ -325,7 +325,7 @@ def write_tables(rundir, cfg, constants: list[dict], schedules: list[dict]) -> N
 def draw_vs_coef(rundir, constants: list[dict]) -> None:
     """Cadence, speed and hip period against a constant coef, one line per champion
     (filled markers: walker at that coef)."""
-    from runner.figures import _save, plt
+    from runner.plotting import plt, save
 
     keys = (
         ("cadence_per_min", "cadence (steps/min)"),
@@ -352,13 +352,13 @@ def draw_vs_coef(rundir, constants: list[dict]) -> None:
     axes[0].legend(fontsize=7)
     fig.suptitle("gait against coef (filled: a walker at that coef; hollow: not)")
     fig.tight_layout()
-    _save(rundir, fig, "cadence_vs_coef")
+    save(rundir, fig, "cadence_vs_coef")
 
 
 def draw_transition(rundir, name, cfg, model, traj, schedule: CoefSchedule, row) -> None:
     """Node outputs, steps per foot, and COM speed with coef, around the schedule's first
     change (from 3 s before it to 5 s after)."""
-    from runner.figures import _save, plt
+    from runner.plotting import plt, save
 
     dt = cfg.physics.dt
     change = schedule.times[1] if len(schedule.times) > 1 else 0.0
@@ -396,4 +396,4 @@ def draw_transition(rundir, name, cfg, model, traj, schedule: CoefSchedule, row)
     axes[2].set_xlabel("episode time (s)")
     fig.suptitle(f"{name}: coef {row['label']} ({row['gait_class']})")
     fig.tight_layout()
-    _save(rundir, fig, f"transition_{name}")
+    save(rundir, fig, f"transition_{name}")

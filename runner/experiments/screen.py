@@ -155,7 +155,7 @@ def write_effects(rundir, cfg, rows: list[dict], effects: list[dict]) -> None:
 
 def draw_effects(rundir, effects: list[dict]) -> None:
     """One panel per response: each key's level means, joined (a main-effects plot)."""
-    from runner.figures import _save, plt
+    from runner.plotting import plt, save
 
     if not effects:
         return
@@ -175,4 +175,4 @@ def draw_effects(rundir, effects: list[dict]) -> None:
     axes[0].legend(fontsize=7, loc="lower right")
     fig.suptitle("walker screen: main effects (mean over design points at each level)")
     fig.tight_layout()
-    _save(rundir, fig, "main_effects")
+    save(rundir, fig, "main_effects")

@@ -266,20 +266,15 @@ def test_dump_load_round_trip(write, tmp_path):
     text = dump_config(cfg)
     (tmp_path / "config.toml").write_text(text)
     again = load_config("config.toml")
-    assert again == _resolved(cfg)
+    assert again == cfg and again.experiment.resolved
     assert dump_config(again) == text
     assert 'name = "trip"' in text and "noise_variance = 0.0" in text
-
-
-def _resolved(cfg):
-    """``cfg`` as a dumped config loads back: marked ``experiment.resolved``."""
-    return dataclasses.replace(cfg, experiment=dataclasses.replace(cfg.experiment, resolved=True))
 
 
 def test_defaults_dump_is_valid(write, tmp_path):
     cfg = Config(experiment=Experiment(kind="oscillation_census", name="d"))
     (tmp_path / "d.toml").write_text(dump_config(cfg))
-    assert load_config("d.toml") == _resolved(cfg)
+    assert load_config("d.toml") == cfg
 
 
 def test_every_field_is_documented():
