@@ -29,7 +29,7 @@ import ctrnn
 from runner import ga, genome
 from runner.episode import END_ERROR, END_HIGH, END_LOW, END_TIME, Evaluator
 from runner.experiments import networks
-from runner.schema import dump_config
+from runner.schema import dump_config, same_config
 
 CHECKPOINT = "checkpoint.npz"
 GENERATIONS_CSV = "generations.csv"
@@ -199,7 +199,8 @@ class Evolution:
         if not path.exists():
             return False
         with np.load(path, allow_pickle=False) as data:
-            if str(data["config"]) != self.config_text:
+            saved = str(data["config"])
+            if saved != self.config_text and not same_config(saved, self.cfg):
                 raise CheckpointMismatch(
                     f"{path}: written under another config than {self.rundir.path}/config.toml"
                 )

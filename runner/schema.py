@@ -77,7 +77,9 @@ class Experiment:
 
 @dataclass(frozen=True)
 class CTRNN:
-    """CTRNN parameters (Eq. 1) and bias variant (Eqs. 2-4)."""
+    """CTRNN parameters (Eq. 1) and the adaptive-bias rule (Eqs. 3-4); which bias variant
+    a network uses is its strategy's (``evolution.strategies``, ``runner.genome``) or the
+    study's (Figs. 1-2 and the census compare all three)."""
 
     n_neurons: int = field(
         default=6,
@@ -97,10 +99,6 @@ class CTRNN:
     tau_range: tuple[float, float] = field(
         default=(0.5, 5.0),
         metadata=meta(doc="time constants in [lo, hi]", unit=_NTU, gt=0, increasing=True),
-    )
-    variant: Literal["plain", "center_crossing", "adaptive"] = field(
-        default="adaptive",
-        metadata=meta(doc="biases: plain (evolved), center_crossing (Eq. 2), adaptive (Eq. 3/4)"),
     )
     adaptation: Literal["literal", "relax"] = field(
         default="literal",
@@ -567,6 +565,19 @@ def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -
     from runner import profiles
 
     return _config.load(path, Config, overrides, prepare=_default_name, layer=profiles.apply)
+
+
+def same_config(text: str, cfg: Config) -> bool:
+    """Whether ``text``, a config once written by ``dump_config`` (a checkpoint's), is
+    ``cfg`` under today's schema: keys added since with their defaults count as the same,
+    a key since removed or a changed value does not. Its values are taken as final (no
+    profile laid over them)."""
+    toml = _config.tomllib
+    try:
+        raw = toml.loads(text)
+        return _config.build(Config, raw, _config.Source("checkpoint", text, ())) == cfg
+    except (toml.TOMLDecodeError, _config.ConfigError):
+        return False
 
 
 def dump_config(cfg: Config) -> str:

@@ -42,7 +42,7 @@ def test_all_errors_at_once_with_lines(write):
         coef = true
         n_neurons = 2.0
         tau_range = [5.0, 0.5]
-        variant = "adaptiv"
+        adaptation = "relx"
         bias_range = [1, 2]
 
         [fig3]
@@ -56,8 +56,7 @@ def test_all_errors_at_once_with_lines(write):
         "walk.toml:7: ctrnn.coef: expected a number, got boolean true",
         "walk.toml:8: ctrnn.n_neurons: expected an integer, got float 2.0",
         "walk.toml:9: ctrnn.tau_range: must be increasing, got [5.0, 0.5]",
-        "walk.toml:10: ctrnn.variant: unknown variant 'adaptiv' "
-        "(valid: plain, center_crossing, adaptive)",
+        "walk.toml:10: ctrnn.adaptation: unknown adaptation 'relx' (valid: literal, relax)",
         "walk.toml:11: ctrnn.bias_range: expected a number, got array [1, 2] (a list of "
         "values is a sweep: experiment.kind 'fig1_initial_conditions' runs one "
         "configuration; sweeps: paper_evolution, walkers_screen)",
@@ -95,7 +94,7 @@ def test_all_errors_at_once_with_lines(write):
         (
             "[ctrnn]\nxyz = 1\n",
             "walk.toml:4: ctrnn.xyz: unknown key (valid: n_neurons, dt, weight_range, bias_range, "
-            "tau_range, variant, adaptation, coef, clip_bias, noise_variance, net_steps)",
+            "tau_range, adaptation, coef, clip_bias, noise_variance, net_steps)",
         ),
         (
             "[fig1]\nwindow = 0.01\n",
@@ -208,14 +207,14 @@ def test_set_overrides(write):
             "experiment.name=foo",
             "ctrnn.tau_range=[1, 3]",
             "fig2.runs_per_variance=2",
-            "ctrnn.variant=plain",
+            "ctrnn.adaptation=relax",
             "ctrnn.clip_bias=true",
             "census.settings=[{n_neurons = 3, tau_range = [1, 2]}]",
         ],
     )
     assert cfg.ctrnn.dt == 0.05 and cfg.experiment.name == "foo"
     assert cfg.ctrnn.tau_range == (1.0, 3.0) and cfg.fig2.runs_per_variance == 2
-    assert cfg.ctrnn.variant == "plain" and cfg.ctrnn.clip_bias is True
+    assert cfg.ctrnn.adaptation == "relax" and cfg.ctrnn.clip_bias is True
     assert [(s.n_neurons, s.tau_range) for s in cfg.census.settings] == [(3, (1.0, 2.0))]
 
 
@@ -226,7 +225,7 @@ def test_set_errors_say_set(write):
         [
             "ctrnn.dtt=1",
             "ctrnn.dt=-1",
-            "ctrnn.variant=adaptiv",
+            "ctrnn.adaptation=relx",
             "ctrnn.tau_range=[1,",
             "nonsense",
             "experiment.kind.x=1",
@@ -235,7 +234,7 @@ def test_set_errors_say_set(write):
     ) == [
         "--set: ctrnn.dtt: unknown key (did you mean 'dt'?)",
         "--set: ctrnn.dt: must be > 0, got -1",
-        "--set: ctrnn.variant: unknown variant 'adaptiv' (valid: plain, center_crossing, adaptive)",
+        "--set: ctrnn.adaptation: unknown adaptation 'relx' (valid: literal, relax)",
         "--set: ctrnn.tau_range: invalid TOML value '[1,' (Invalid value)",
         "--set: 'nonsense': expected key.path=value",
         "--set: experiment.kind: cannot set a key inside string 'fig1_initial_conditions'",
@@ -258,7 +257,7 @@ def test_parse_override_values():
 def test_dump_load_round_trip(write, tmp_path):
     path = write(
         HEAD
-        + 'seed = 7\n[ctrnn]\nvariant = "plain"\ntau_range = [0.25, 8]\n'
+        + 'seed = 7\n[ctrnn]\nadaptation = "relax"\ntau_range = [0.25, 8]\n'
         + "[fig2]\nvariances = [0.0, 1e-05]\n"
         + "[[census.settings]]\nn_neurons = 2\ntau_range = [1, 2]\n"
     )

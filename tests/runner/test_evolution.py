@@ -23,7 +23,7 @@ import pytest
 
 from runner import genome
 from runner.episode import END_ERROR, END_HIGH, END_LOW, END_TIME, Evaluator
-from runner.evolution import CHECKPOINT, Evolution, expand_runs, score
+from runner.evolution import CHECKPOINT, CheckpointMismatch, Evolution, expand_runs, score
 from runner.experiments import table2
 from runner.progress import Progress
 from runner.rundir import RunDir
@@ -221,6 +221,26 @@ def test_resume_in_process_is_bit_identical(toy, tmp_path):
     assert ref_arrays.keys() == res_arrays.keys()
     for key in ref_arrays:
         np.testing.assert_array_equal(res_arrays[key], ref_arrays[key], err_msg=key)
+
+
+def test_a_checkpoint_of_an_older_schema_resumes_another_config_does_not(toy, tmp_path):
+    """A key added to the schema since the checkpoint (its default) is the same config;
+    a changed value is another and is refused."""
+    cfg, ev = toy
+    part = Evolution(cfg, RunDir.create(tmp_path / "part"), Progress(quiet=True), evaluator=ev)
+    part.step()
+    arrays = part.checkpoint_arrays()
+    older = "\n".join(
+        line for line in part.config_text.splitlines() if not line.startswith("net_steps =")
+    )
+    assert older != part.config_text
+    part.rundir.write_npz(CHECKPOINT, **{**arrays, "config": np.array(older)})
+    resumed = Evolution(cfg, RunDir(tmp_path / "part"), Progress(quiet=True), evaluator=ev)
+    assert resumed.load() and resumed.generation == 1
+    other = part.config_text.replace("population = 6", "population = 7")
+    part.rundir.write_npz(CHECKPOINT, **{**arrays, "config": np.array(other)})
+    with pytest.raises(CheckpointMismatch, match="written under another config"):
+        Evolution(cfg, RunDir(tmp_path / "part"), Progress(quiet=True), evaluator=ev).load()
 
 
 def _cpg(*args, cwd):
