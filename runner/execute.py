@@ -15,7 +15,7 @@ from collections.abc import Callable, Mapping, Sequence
 from runner.config import ConfigError
 from runner.progress import Progress
 from runner.rundir import CONFIG, MANIFEST, RESULTS, RunDir, new_manifest, now_iso
-from runner.schema import Config, dump_config, load_config
+from runner.schema import Config, dump_config, load_config, table_warnings
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -25,13 +25,17 @@ def _err(line: str) -> None:
 
 
 def _load(path: str, overrides: Sequence[str]) -> Config | None:
-    """The validated config, or None after printing every error to stderr."""
+    """The validated config, or None after printing every error to stderr; a table the
+    experiment's kind does not read is a warning line (``table_warnings``)."""
     try:
-        return load_config(path, list(overrides))
+        cfg = load_config(path, list(overrides))
     except ConfigError as e:
         for line in e.messages:
             _err(line)
         return None
+    for line in table_warnings(path, cfg, overrides):
+        _err(line)
+    return cfg
 
 
 def execute(

@@ -21,7 +21,7 @@ from physics import api as _physics_api
 from runner import config as _config
 from runner import config_sweep
 from runner.config import meta
-from runner.experiments import EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS
+from runner.experiments import EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS, TABLES
 from runner.schema_modulation import CoefSchedule, Modulation, as_schedule
 from runner.schema_networks import NTU as _NTU
 from runner.schema_networks import Census, CensusSetting, Fig1, Fig2  # noqa: F401 (re-exported)
@@ -565,6 +565,26 @@ def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -
     from runner import profiles
 
     return _config.load(path, Config, overrides, prepare=_default_name, layer=profiles.apply)
+
+
+def table_warnings(path: str | Path, cfg: Config, overrides=()) -> list[str]:
+    """One line per table that the file (or a --set) gives and ``cfg.experiment.kind``
+    does not read (``runner.experiments.TABLES``): it has no effect. None for a resolved
+    config (a run's config.toml holds every table)."""
+    kind = cfg.experiment.kind
+    reads = TABLES.get(kind)
+    if cfg.experiment.resolved or reads is None:  # (a kind registered without its tables)
+        return []
+    raw, _ = _config.read_toml(path)
+    given = {k for k, v in raw.items() if isinstance(v, dict)}
+    given |= {o.partition("=")[0].strip().split(".")[0] for o in overrides if "." in o}
+    tables = [f.name for f in dataclasses.fields(Config) if f.init and f.name != "experiment"]
+    return [
+        f"{path}: warning: [{t}] has no effect on experiment.kind {kind!r} "
+        f"(it reads {', '.join(f'[{r}]' for r in reads)})"
+        for t in tables
+        if t in given and t not in reads
+    ]
 
 
 def same_config(text: str, cfg: Config) -> bool:

@@ -42,6 +42,18 @@ EXPERIMENTS: dict[str, str | Experiment] = {
 SWEEP_KINDS: tuple[str, ...] = ("paper_evolution", "walkers_screen")
 # Kinds that evolve controllers for a body: one CTRNN neuron per actuated joint.
 EVOLUTION_KINDS: tuple[str, ...] = ("table2_strategies", "paper_evolution", "walkers_screen")
+# The config tables each kind reads (besides [experiment]); a file's other tables have no
+# effect on it, and loading says so (runner.schema.table_warnings).
+EVOLUTION_TABLES = ("ctrnn", "census", "physics", "evolution", "fitness", "coupling", "analysis")
+TABLES: dict[str, tuple[str, ...]] = {
+    "fig1_initial_conditions": ("ctrnn", "fig1"),
+    "fig2_noise": ("ctrnn", "fig1", "fig2"),
+    "oscillation_census": ("ctrnn", "census"),
+    "table2_strategies": EVOLUTION_TABLES,
+    "paper_evolution": EVOLUTION_TABLES,
+    "walkers_screen": EVOLUTION_TABLES,
+    "modulation": ("modulation",),  # the champions bring their own configs
+}
 # Kinds that run episodes of a body (where a coef schedule acts).
 EPISODE_KINDS: tuple[str, ...] = EVOLUTION_KINDS + ("modulation",)
 

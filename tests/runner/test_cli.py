@@ -113,14 +113,13 @@ def test_existing_run_directory_is_refused_then_forced(env, capsys):
 
 def test_bad_input_prints_every_error_and_writes_nothing(env, capsys):
     (env / "bad.toml").write_text('[experiment]\nkind = "tiny"\n[ctrnn]\ndtt = 1\ndt = -1\n')
-    code = cli.main(["run", "bad.toml", "--set", "ctrnn.variant=adaptiv", "--out", "never"])
+    code = cli.main(["run", "bad.toml", "--set", "ctrnn.adaptation=relx", "--out", "never"])
     assert code == 2
     assert capsys.readouterr() == (
         "",
         "bad.toml:4: ctrnn.dtt: unknown key (did you mean 'dt'?)\n"
         "bad.toml:5: ctrnn.dt: must be > 0, got -1\n"
-        "--set: ctrnn.variant: unknown variant 'adaptiv' "
-        "(valid: plain, center_crossing, adaptive)\n",
+        "--set: ctrnn.adaptation: unknown adaptation 'relx' (valid: literal, relax)\n",
     )
     assert cli.main(["run", "missing.toml"]) == 2
     assert capsys.readouterr().err == "missing.toml: no such file\n"
@@ -156,6 +155,25 @@ def test_validate(env, capsys):
         "good.toml: ok\n",
         "bad.toml:3: experiment.seed: must be >= 0, got -1\n",
     )
+
+
+def test_a_table_the_kind_does_not_read_is_a_warning(env, capsys):
+    (env / "extra.toml").write_text(
+        '[experiment]\nkind = "fig1_initial_conditions"\n[ctrnn]\ndt = 0.1\n'
+        "[physics]\nslope_deg = 1.0\n"
+    )
+    assert cli.main(["validate", "extra.toml", "--set", "fitness.episode=2"]) == 0
+    assert capsys.readouterr() == (
+        "extra.toml: ok\n",
+        "extra.toml: warning: [physics] has no effect on experiment.kind "
+        "'fig1_initial_conditions' (it reads [ctrnn], [fig1])\n"
+        "extra.toml: warning: [fitness] has no effect on experiment.kind "
+        "'fig1_initial_conditions' (it reads [ctrnn], [fig1])\n",
+    )
+    assert cli.main(["show", "extra.toml"]) == 0  # a resolved config holds every table
+    (env / "resolved.toml").write_text(capsys.readouterr().out)
+    assert cli.main(["validate", "resolved.toml"]) == 0
+    assert capsys.readouterr().err == ""
 
 
 def test_show_prints_resolved_config(env, capsys):
