@@ -29,33 +29,10 @@ from runner.progress import Progress
 from runner.rundir import RunDir
 from runner.schema import load_config
 from runner.schema_modulation import CoefSchedule
+from tests.runner.toy import toy
 
 ROOT = Path(__file__).resolve().parents[2]
-TOY = """
-[experiment]
-kind = "table2_strategies"
-name = "toy"
-seed = 7
-[ctrnn]
-n_neurons = 2
-adaptation = "relax"
-[physics]
-biped = "chain"
-chain_links = 2
-[evolution]
-runs = 2
-population = 6
-generations = 4
-batch_bipeds = 48
-mutation_probability = 0.5
-[coupling]
-mapping = "velocity"
-[fitness]
-episode = 0.3
-warmup_steps = 10
-height_lo = 0.8
-height_hi = 1.1
-"""
+TOY = toy(7)  # tests.runner.toy: one compiled episode kernel for the runner tests
 
 
 def toy_config(tmp_path, extra: str = "", name: str = "toy.toml"):

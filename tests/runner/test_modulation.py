@@ -31,33 +31,9 @@ from runner.progress import Progress
 from runner.rundir import RunDir, new_manifest
 from runner.schema import dump_config, load_config
 from runner.schema_modulation import MAX_KNOTS, CoefSchedule, constant
+from tests.runner.toy import toy
 
-TOY = """
-[experiment]
-kind = "table2_strategies"
-name = "toy"
-seed = 5
-[ctrnn]
-n_neurons = 2
-adaptation = "relax"
-[physics]
-biped = "chain"
-chain_links = 2
-[evolution]
-strategies = ["center_crossing", "adaptive"]
-runs = 1
-population = 6
-generations = 2
-batch_bipeds = 48
-mutation_probability = 0.5
-[coupling]
-mapping = "velocity"
-[fitness]
-episode = 0.3
-warmup_steps = 10
-height_lo = 0.8
-height_hi = 1.1
-"""
+TOY = toy(5, strategies='["center_crossing", "adaptive"]', runs=1, generations=2)
 
 
 @pytest.fixture(scope="module")

@@ -21,35 +21,10 @@ from runner.progress import Progress
 from runner.rundir import RunDir, new_manifest
 from runner.schema import dump_config, load_config
 from tests.runner.saved_runs import evolution_run
+from tests.runner.toy import toy
 
-# The same [physics], [coupling], [fitness] and batch_bipeds as test_evolution's TOY:
-# the same compiled kernel.
-TOY = """
-[experiment]
-kind = "table2_strategies"
-name = "toy"
-seed = 11
-[ctrnn]
-n_neurons = 2
-adaptation = "relax"
-[physics]
-biped = "chain"
-chain_links = 2
-[evolution]
-strategies = ["center_crossing", "adaptive"]
-runs = 2
-population = 6
-generations = 3
-batch_bipeds = 48
-mutation_probability = 0.5
-[coupling]
-mapping = "velocity"
-[fitness]
-episode = 0.3
-warmup_steps = 10
-height_lo = 0.8
-height_hi = 1.1
-"""
+# tests.runner.toy: the same compiled episode kernel as the other runner tests.
+TOY = toy(11, strategies='["center_crossing", "adaptive"]', generations=3)
 
 
 @pytest.fixture(scope="module")
