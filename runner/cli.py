@@ -19,7 +19,7 @@ from importlib import metadata
 from pathlib import Path
 
 from runner import commands_see as see
-from runner import report, resume
+from runner import cost, report, resume
 from runner.execute import EXIT_FAILED, EXIT_OK, EXIT_USAGE, _err, _load, execute
 from runner.experiments import EXPERIMENTS, resolve
 from runner.rundir import (
@@ -125,6 +125,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     cfg = _load(args.file, args.set)
     if cfg is None:
         return EXIT_USAGE
+    estimate = cost.estimate(cfg)
+    refused = cost.check(args.file, estimate)
+    for line in refused:
+        _err(line)
+    if refused:
+        return EXIT_USAGE
+    if estimate is not None and not args.quiet:
+        print(estimate.line(), flush=True)
     kind = cfg.experiment.kind
     try:
         experiment = resolve(kind)

@@ -26,6 +26,7 @@ from runner.schema_modulation import CoefSchedule, Modulation, as_schedule
 from runner.schema_networks import NTU as _NTU
 from runner.schema_networks import Census, CensusSetting, Fig1, Fig2  # noqa: F401 (re-exported)
 
+MAX_EPISODE_STEPS = 2**30  # physics steps; warm-up and launch bounds add to it in int32
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
 
@@ -513,6 +514,15 @@ class Config:
                     "ctrnn.coef",
                     f"a schedule acts in episodes only ({', '.join(EPISODE_KINDS)}); "
                     f"experiment.kind {self.experiment.kind!r} needs a number",
+                )
+            )
+        n_steps = round(self.fitness.episode / self.physics.dt)
+        if self.experiment.kind in EVOLUTION_KINDS and n_steps > MAX_EPISODE_STEPS:
+            errors.append(
+                (
+                    "fitness.episode",
+                    f"{n_steps:.3g} physics steps of physics.dt = {self.physics.dt:g} s exceed "
+                    f"the episode kernel's {MAX_EPISODE_STEPS:.3g} (its step counter is 32-bit)",
                 )
             )
         knots = len(self.ctrnn.schedule.times)
