@@ -26,6 +26,7 @@ from runner.rundir import (
     RunDir,
     RunDirError,
     default_path,
+    set_data,
 )
 from runner.schema import dump_config
 
@@ -145,7 +146,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     except (RunDirError, OSError) as e:
         _err(f"cpg: {e}")
         return EXIT_USAGE
-    return execute(cfg, rundir, experiment, args.argv, quiet=args.quiet)
+    overrides = set_data(args.set or [])
+    return execute(cfg, rundir, experiment, args.argv, quiet=args.quiet, overrides=overrides)
 
 
 # ---------------------------------------------------------------------------

@@ -44,15 +44,17 @@ def execute(
     experiment: Callable[..., Mapping],
     argv: Sequence[str],
     quiet: bool = False,
+    overrides: Sequence[dict] = (),
 ) -> int:
-    """Run ``experiment`` in ``rundir``: config and manifest first, results,
-    timings and status after. Returns the exit status."""
+    """Run ``experiment`` in ``rundir``: config and manifest first (``overrides``: the
+    ``--set`` of the run as data, ``runner.rundir.set_data``), results, timings and
+    status after. Returns the exit status."""
     from runner.taichi_env import init_taichi
 
     start = time.monotonic()
     rundir.write_text(CONFIG, dump_config(cfg))
     e = cfg.experiment
-    rundir.write_json(MANIFEST, new_manifest(e.seed, e.kind, e.name, argv))
+    rundir.write_json(MANIFEST, new_manifest(e.seed, e.kind, e.name, argv, overrides))
     progress = Progress(quiet=quiet)
     timings: dict[str, object] = {}
 

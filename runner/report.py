@@ -56,13 +56,28 @@ class Run:
     def variant(self) -> list[str]:
         """The ``--set`` overrides of its command that change the model, not only the size
         of the search (runs, population, generations): such a run is a variant."""
+        ignored = SIZE_KEYS | NEUTRAL_KEYS | {"experiment.profile"}
+        out = [f"{k}={v}" for k, v in self.overrides if k not in ignored]
+        profile = self.profile
+        return ([f"profile {profile}"] if profile else []) + out
+
+    @property
+    def overrides(self) -> list[tuple[str, str]]:
+        """(dotted key, value as written) of its ``--set``: the manifest's data (kept by
+        ``cpg resume``), or, for a run from before it was stored, parsed from argv."""
+        from runner.config import _toml_value
+
+        def written(v) -> str:  # as typed after --set KEY= (a bare word for a string)
+            return v if isinstance(v, str) else _toml_value(v)
+
+        previous = self.manifest.get("previous_manifests") or []
+        stored = next((m for m in [self.manifest, *previous] if "overrides" in m), None)
+        if stored is not None:
+            return [(o["key"], written(o["value"])) for o in stored["overrides"]]
         argv = self.manifest.get("argv") or []
         sets = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--set"]
         sets += [a.split("=", 1)[1] for a in argv if a.startswith("--set=")]
-        ignored = SIZE_KEYS | NEUTRAL_KEYS | {"experiment.profile"}
-        out = [s for s in sets if s.split("=", 1)[0].strip() not in ignored]
-        profile = self.profile
-        return ([f"profile {profile}"] if profile else []) + out
+        return [(k.strip(), v.strip()) for k, _, v in (s.partition("=") for s in sets)]
 
     @property
     def profile(self) -> str:

@@ -70,6 +70,8 @@ def cmd_resume(args: argparse.Namespace) -> int:
             done.unlink(missing_ok=True)
     # Written before the attempt, so a resume that is killed in turn keeps the chain.
     rundir.write_json(PREVIOUS, previous)
-    status = run.execute(cfg, rundir, experiment, args.argv, quiet=args.quiet)
+    # The run's --set stay its own (the first attempt's), whatever resumed it.
+    overrides = next((m["overrides"] for m in previous if "overrides" in m), [])
+    status = run.execute(cfg, rundir, experiment, args.argv, quiet=args.quiet, overrides=overrides)
     rundir.update_manifest(previous_manifests=previous)
     return status

@@ -280,16 +280,36 @@ def now_iso() -> str:
     return _dt.datetime.now(_dt.timezone.utc).astimezone().isoformat(timespec="seconds")
 
 
-def new_manifest(seed: int, kind: str, name: str, argv: Sequence[str] | None = None) -> dict:
-    """The manifest written before any work (status ``running``)."""
+def new_manifest(
+    seed: int,
+    kind: str,
+    name: str,
+    argv: Sequence[str] | None = None,
+    overrides: Sequence[dict] = (),
+) -> dict:
+    """The manifest written before any work (status ``running``); ``overrides``: the
+    run's ``--set`` as data, ``[{"key": dotted, "value": value}]`` (``set_data``)."""
     return {
         "status": "running",
         "experiment": {"kind": kind, "name": name, "seed": seed},
         "versions": package_versions(),
         "git": git_info(),
         "argv": list(sys.argv if argv is None else argv),
+        "overrides": [dict(o) for o in overrides],
         "cwd": os.getcwd(),
         "hostname": socket.gethostname(),
         "platform": platform.platform(),
         "started": now_iso(),
     }
+
+
+def set_data(sets: Sequence[str]) -> list[dict]:
+    """``--set key=value`` strings as ``[{"key": dotted, "value": value}]`` (TOML values
+    parsed; the loader has already refused malformed ones)."""
+    from runner.config import parse_override
+
+    out = []
+    for text in sets:
+        _, dotted, value = parse_override(text)
+        out.append({"key": dotted, "value": value})
+    return out

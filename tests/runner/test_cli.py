@@ -80,6 +80,7 @@ def test_run_writes_a_complete_run_directory(env, capsys):
         "seed": 5,
     }
     assert m["argv"] == ["cpg", "run", "good.toml", "--out", "out", "--set", "experiment.seed=5"]
+    assert m["overrides"] == [{"key": "experiment.seed", "value": 5}]  # --set as data
     assert set(m["timings"]["phases_s"]) == {"count", "write"} and m["timings"]["total_s"] > 0
     resolved = load_config(out / "config.toml")
     assert resolved == load_config("good.toml", ["experiment.seed=5"])

@@ -263,7 +263,8 @@ def test_ctrl_c_and_sigkill_then_cpg_resume_is_bit_identical(toy, tmp_path):
     (tmp_path / "long.toml").write_text(_one_thread(longer))
     cfg = load_config(tmp_path / "long.toml")
     out = tmp_path / "cut"
-    proc = _cpg("run", str(tmp_path / "long.toml"), "--out", str(out), cwd=tmp_path)
+    same = ["--set", "evolution.elite=1"]  # the default: its value, kept as the run's data
+    proc = _cpg("run", str(tmp_path / "long.toml"), "--out", str(out), *same, cwd=tmp_path)
     at, rc, err = _interrupt_at(proc, out, 3, signal.SIGINT)
     assert rc == 130 and 3 <= at < 40, err
     assert f"Resume with: cpg resume {out}" in err
@@ -290,8 +291,10 @@ def test_ctrl_c_and_sigkill_then_cpg_resume_is_bit_identical(toy, tmp_path):
                 data[f"r{r.index}_champions"], reference.champions[r.index]
             )
     assert (out / "results.json").is_file()
-    previous = json.loads((out / "manifest.json").read_text())["previous_manifests"]
+    manifest = json.loads((out / "manifest.json").read_text())
+    previous = manifest["previous_manifests"]
     assert [m["status"] for m in previous] == ["interrupted", "running"]  # Ctrl-C, SIGKILL
+    assert manifest["overrides"] == [{"key": "evolution.elite", "value": 1}]  # kept by resume
 
 
 def _with(cfg, **tables):
