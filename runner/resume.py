@@ -4,7 +4,8 @@ The run directory holds the resolved ``config.toml`` and, for experiments that
 checkpoint (the evolution, ``runner.evolution``), ``checkpoint.npz`` written
 atomically after every generation. Resuming loads that config unchanged and runs the
 experiment again in the same directory; the experiment continues from the checkpoint,
-so the results are bit-identical to an uninterrupted run. The manifest of the
+so the results are bit-identical to an uninterrupted run; a run killed before its
+first checkpoint starts again from the beginning. The manifest of the
 interrupted attempts are kept in ``previous_manifests.json`` (and copied into the
 manifest's ``previous_manifests`` when the resumed attempt ends).
 """
@@ -40,10 +41,9 @@ def cmd_resume(args: argparse.Namespace) -> int:
     if not (path / CONFIG).is_file():
         run._err(f"cpg: {path}: no {CONFIG}; not a run directory")
         return run.EXIT_USAGE
-    # A sweep checkpoints each point in points/<label>/ (runner.sweep).
-    if not (path / CHECKPOINT).is_file() and not any(path.glob(f"points/*/{CHECKPOINT}")):
-        run._err(f"cpg: {path}: no {CHECKPOINT}; nothing to resume (use cpg run)")
-        return run.EXIT_USAGE
+    # A sweep checkpoints each point in points/<label>/ (runner.sweep). A run killed
+    # before its first checkpoint has none: it starts again from generation 0.
+    fresh = not (path / CHECKPOINT).is_file() and not any(path.glob(f"points/*/{CHECKPOINT}"))
     previous = []
     if (path / PREVIOUS).is_file():
         previous = json.loads((path / PREVIOUS).read_text(encoding="utf-8"))
@@ -68,6 +68,8 @@ def cmd_resume(args: argparse.Namespace) -> int:
         # every point's champions are measured again from its final checkpoint.
         for done in [path / RESULTS, *path.glob(f"points/*/{RESULTS}")]:
             done.unlink(missing_ok=True)
+    if fresh and not args.quiet:
+        print(f"cpg: {path}: no {CHECKPOINT} yet: the run starts again from the beginning")
     # Written before the attempt, so a resume that is killed in turn keeps the chain.
     rundir.write_json(PREVIOUS, previous)
     # The run's --set stay its own (the first attempt's), whatever resumed it.

@@ -177,6 +177,18 @@ def test_a_table_the_kind_does_not_read_is_a_warning(env, capsys):
     assert capsys.readouterr().err == ""
 
 
+def test_a_run_killed_before_its_first_checkpoint_resumes_from_the_start(env, capsys):
+    assert cli.main(["run", "good.toml", "--out", "out", "--quiet"]) == 0
+    out = env / "out"
+    killed = {**manifest(out), "status": "running"}  # SIGKILL: no status written after
+    (out / "manifest.json").write_text(json.dumps(killed))
+    (out / "results.json").unlink()
+    assert cli.main(["resume", "out"]) == 0
+    assert "no checkpoint.npz yet: the run starts again" in capsys.readouterr().out
+    assert json.loads((out / "results.json").read_text())["seed"] == 3
+    assert manifest(out)["status"] == "complete"
+
+
 def test_show_prints_resolved_config(env, capsys):
     assert cli.main(["show", "good.toml", "--set", "ctrnn.dt=0.05"]) == 0
     text = capsys.readouterr().out
