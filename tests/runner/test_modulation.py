@@ -25,13 +25,10 @@ from ctrnn.settings import Settings
 from runner import cli, replay
 from runner.config import ConfigError
 from runner.episode import EpisodeSettings, func_coef_at
-from runner.evolution import Evolution
 from runner.experiments import modulation
-from runner.progress import Progress
-from runner.rundir import RunDir, new_manifest
 from runner.schema import dump_config, load_config
 from runner.schema_modulation import MAX_KNOTS, CoefSchedule, constant
-from tests.runner.toy import toy
+from tests.runner.toy import evolve, toy
 
 TOY = toy(5, strategies='["center_crossing", "adaptive"]', runs=1, generations=2)
 
@@ -41,15 +38,10 @@ def champions(tmp_path_factory):
     """{strategy: (config, Champion)} of a finished toy evolution, and the champion
     files written for them."""
     root = tmp_path_factory.mktemp("mod")
-    (root / "toy.toml").write_text(TOY)
-    cfg = load_config(root / "toy.toml")
-    rd = RunDir.create(root / "run")
-    rd.write_text("config.toml", dump_config(cfg))
-    rd.write_json("manifest.json", new_manifest(5, cfg.experiment.kind, "toy", ["test"]))
-    Evolution(cfg, rd, Progress(quiet=True), evaluator=replay.make_evaluator(cfg)).run()
+    cfg, run = evolve(root, TOY)
     out, files = {}, {}
     for strategy in cfg.evolution.strategies:
-        champ = replay.select(rd.path, strategy)
+        champ = replay.select(run, strategy)
         out[strategy] = (cfg, champ)
         path = root / f"{champ.strategy}.toml"
         path.write_text(replay.champion_toml(cfg, champ))

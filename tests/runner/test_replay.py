@@ -16,12 +16,10 @@ import pytest
 from runner import cli, replay, saved, trajectory
 from runner.config import ConfigError
 from runner.episode import END_TIME
-from runner.evolution import Evolution
-from runner.progress import Progress
-from runner.rundir import RunDir, new_manifest
+from runner.rundir import RunDir
 from runner.schema import dump_config, load_config
 from tests.runner.saved_runs import evolution_run
-from tests.runner.toy import toy
+from tests.runner.toy import evolve, toy
 
 # tests.runner.toy: the same compiled episode kernel as the other runner tests.
 TOY = toy(11, strategies='["center_crossing", "adaptive"]', generations=3)
@@ -31,14 +29,7 @@ TOY = toy(11, strategies='["center_crossing", "adaptive"]', generations=3)
 def evolved(tmp_path_factory):
     """A finished toy evolution, evaluated by the evaluator the replays use (one
     compilation for the module)."""
-    root = tmp_path_factory.mktemp("evolved")
-    (root / "toy.toml").write_text(TOY)
-    cfg = load_config(root / "toy.toml")
-    rd = RunDir.create(root / "run")
-    rd.write_text("config.toml", dump_config(cfg))
-    rd.write_json("manifest.json", new_manifest(11, cfg.experiment.kind, "toy", ["test"]))
-    Evolution(cfg, rd, Progress(quiet=True), evaluator=replay.make_evaluator(cfg)).run()
-    return rd.path
+    return evolve(tmp_path_factory.mktemp("evolved"), TOY)[1]
 
 
 def test_every_champion_replays_to_its_recorded_fitness_bit_for_bit(evolved):

@@ -37,3 +37,22 @@ def toy(
         f"generations = {generations}\nbatch_bipeds = 48\nmutation_probability = 0.5\n"
         + KERNEL_TABLES
     )
+
+
+def evolve(root, text: str):
+    """(config, run directory path) of the toy ``text`` evolved in ``root/run`` by the
+    evaluator the replays use (``runner.replay.make_evaluator``: one per process)."""
+    from runner import replay
+    from runner.evolution import Evolution
+    from runner.progress import Progress
+    from runner.rundir import RunDir, new_manifest
+    from runner.schema import dump_config, load_config
+
+    (root / "toy.toml").write_text(text)
+    cfg = load_config(root / "toy.toml")
+    rd = RunDir.create(root / "run")
+    rd.write_text("config.toml", dump_config(cfg))
+    e = cfg.experiment
+    rd.write_json("manifest.json", new_manifest(e.seed, e.kind, "toy", ["test"]))
+    Evolution(cfg, rd, Progress(quiet=True), evaluator=replay.make_evaluator(cfg)).run()
+    return cfg, rd.path
