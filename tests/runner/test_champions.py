@@ -13,11 +13,14 @@ the champions kept for a study that are no walkers (``modulation_step_lunger``).
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from runner import replay
+from runner.episode import END_LOW, END_TIME
 
 CHAMPIONS = sorted(
     (Path(__file__).resolve().parents[2] / "experiments" / "champions").glob("*.toml")
@@ -58,3 +61,24 @@ def test_there_are_walker_champions_for_flat_slope_and_complete():
         text = p.read_text()
         kinds.add("complete" if _complete(p) else "slope" if "slope_deg = 8.6" in text else "flat")
     assert kinds >= {"flat", "slope", "complete"}
+
+
+def test_at_rest_the_servo_stand_mapping_holds_the_standing_pose():
+    """A network at rest (zero weights and biases: every output 1/2) under the walkable
+    profile's body: the servo's targets are mid-range (hips flexed 52 deg, knees -67 deg),
+    so the biped sinks out of the band at once; servo_stand's are the standing pose, so it
+    stands the whole episode where it started. (The evaluator of the flat walker's config:
+    the same compiled kernel.)"""
+    cfg, _, _ = replay.load_champion_file(CHAMPIONS[0].parent / "fig6_flat_walker.toml")
+    n = cfg.ctrnn.n_neurons
+    rest = (np.zeros((1, n, n)), np.ones((1, n)), np.zeros((1, n)), np.zeros(1, dtype=int))
+    ended = {}
+    for mapping in ("servo", "servo_stand"):
+        c = dataclasses.replace(cfg, coupling=dataclasses.replace(cfg.coupling, mapping=mapping))
+        evaluator = replay.make_evaluator(c)
+        evaluator.configure(c)
+        result = evaluator.evaluate(*rest)
+        ended[mapping] = (int(result["ended"][0]), int(result["steps"][0]))
+        assert abs(result["distance"][0]) < 0.05, mapping
+    assert ended["servo"][0] == END_LOW and ended["servo"][1] < 50
+    assert ended["servo_stand"] == (END_TIME, 800)

@@ -348,6 +348,7 @@ def test_node_noise_acts_and_is_keyed_by_genome(toy):
         {"ctrnn": {"net_steps": 2}},
         {"coupling": {"mapping": "spring"}},
         {"coupling": {"mapping": "servo"}},
+        {"coupling": {"mapping": "servo_stand"}},
         {"coupling": {"max_velocity": 3.0}},
         {"fitness": {"height_hi": 1.01}},
     ],
