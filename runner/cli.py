@@ -20,7 +20,7 @@ from pathlib import Path
 
 from runner import commands_see as see
 from runner import cost, report, resume
-from runner.execute import EXIT_FAILED, EXIT_OK, EXIT_USAGE, _err, _load, execute
+from runner.execute import EXIT_FAILED, EXIT_OK, EXIT_USAGE, execute, load_or_report, print_error
 from runner.experiments import EXPERIMENTS, resolve
 from runner.rundir import (
     RunDir,
@@ -76,7 +76,7 @@ def _args_validate(p: argparse.ArgumentParser) -> None:
 def cmd_validate(args: argparse.Namespace) -> int:
     bad = 0
     for path in args.files:
-        if _load(path, args.set) is None:
+        if load_or_report(path, args.set) is None:
             bad += 1
         else:
             print(f"{path}: ok")
@@ -93,7 +93,7 @@ def _args_show(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    cfg = _load(args.file, args.set)
+    cfg = load_or_report(args.file, args.set)
     if cfg is None:
         return EXIT_USAGE
     sys.stdout.write(dump_config(cfg))
@@ -123,13 +123,13 @@ def _args_run(p: argparse.ArgumentParser) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     # Everything that can be wrong with the input is checked before the run
     # directory is touched.
-    cfg = _load(args.file, args.set)
+    cfg = load_or_report(args.file, args.set)
     if cfg is None:
         return EXIT_USAGE
     estimate = cost.estimate(cfg)
     refused = cost.check(args.file, estimate)
     for line in refused:
-        _err(line)
+        print_error(line)
     if refused:
         return EXIT_USAGE
     if estimate is not None and not args.quiet:
@@ -138,13 +138,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         experiment = resolve(kind)
     except (ImportError, AttributeError) as e:
-        _err(f"cpg: experiment {kind!r} is not available: {type(e).__name__}: {e}")
+        print_error(f"cpg: experiment {kind!r} is not available: {type(e).__name__}: {e}")
         return EXIT_FAILED
     out = Path(args.out) if args.out else default_path(cfg.experiment.name)
     try:
         rundir = RunDir.create(out, force=args.force)
     except (RunDirError, OSError) as e:
-        _err(f"cpg: {e}")
+        print_error(f"cpg: {e}")
         return EXIT_USAGE
     overrides = set_data(args.set or [])
     return execute(cfg, rundir, experiment, args.argv, quiet=args.quiet, overrides=overrides)

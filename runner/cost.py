@@ -21,7 +21,6 @@ from runner.experiments import EVOLUTION_KINDS
 # on the 2-core development machine); only to put the step count in hours.
 REFERENCE_RATE = 4.5e4
 MEMORY_FRACTION = 0.8  # refuse a run that needs more than this share of the RAM
-_BODIES = {"simple": 7, "complete": 10}
 _F64 = 8
 
 
@@ -46,6 +45,7 @@ class Cost:
 
 def estimate(cfg) -> Cost | None:
     """The cost of an evolution kind's run (None for the other kinds)."""
+    from runner.schema import steps as steps_of
     from runner.schema import sweep_points
 
     if cfg.experiment.kind not in EVOLUTION_KINDS:
@@ -54,7 +54,7 @@ def estimate(cfg) -> Cost | None:
     for _, point in sweep_points(cfg):
         evo, n = point.evolution, point.ctrnn.n_neurons
         runs = len(evo.strategies) * evo.runs
-        n_steps = round(point.fitness.episode / point.physics.dt)
+        n_steps = steps_of(point.fitness.episode, point.physics.dt)
         steps += float(runs) * evo.population * evo.generations * n_steps
         genes = max(genome.get_strategy(s).n_genes(n) for s in evo.strategies)
         # genomes, offspring and their decoded networks (float64 and float32 copies)
@@ -73,11 +73,13 @@ def estimate(cfg) -> Cost | None:
 def _per_biped(cfg) -> float:
     """Bytes of one biped's physics, network and episode state (from the field shapes:
     dense mass matrix and its factors, per-body frames, the contact rows)."""
-    p = cfg.physics
-    n_joints = p.n_joints
-    n_dof = 6 + n_joints
-    bodies = _BODIES.get(p.biped, 1 + p.chain_links)
-    return _F64 * (4 * n_dof * n_dof + 60 * bodies + 40 * p.max_contacts + 2 * n_joints**2)
+    from runner.episode import build_biped
+
+    model = build_biped(cfg.physics)
+    n_dof, n_joints = model.n_dofs, model.n_joints
+    return _F64 * (
+        4 * n_dof * n_dof + 60 * model.n_bodies + 40 * cfg.physics.max_contacts + 2 * n_joints**2
+    )
 
 
 def machine_memory() -> float | None:

@@ -41,6 +41,7 @@ from ctrnn.fields import CTRNNFields
 from physics import api as physics_api
 from physics.kinematics import func_forward_kinematics
 from physics.solver import func_step as physics_step
+from runner.schema import steps
 from runner.schema_modulation import MAX_KNOTS
 
 MAPPING_VELOCITY = 0
@@ -121,8 +122,10 @@ class EpisodeSettings:
             HEIGHT_*.
     """
 
-    _I32 = ("n_warmup", "n_steps", "net_steps", "rule", "mapping", "height_ref")
-    _I32 += ("coef_knots", "coef_linear")
+    _I32 = (
+        "n_warmup", "n_steps", "net_steps", "rule", "mapping", "height_ref", "coef_knots",
+        "coef_linear",
+    )  # fmt: skip
     _F32 = ("dt_net", "bias_limit", "noise_std")
     _F64 = ("vmax", "gain", "stiffness", "damping", "max_torque", "height_lo", "height_hi")
     _NAMES = frozenset(_I32 + _F32 + _F64 + ("seed", "coef"))
@@ -171,7 +174,7 @@ class EpisodeSettings:
         s = c.schedule
         return dict(
             n_warmup=f.warmup_steps,
-            n_steps=int(round(f.episode / p.dt)),
+            n_steps=steps(f.episode, p.dt),
             net_steps=c.net_steps,
             dt_net=c.dt,
             coef=([t / p.dt for t in s.times], s.values, s.interpolation == "linear"),

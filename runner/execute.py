@@ -20,21 +20,21 @@ from runner.schema import Config, dump_config, load_config, table_warnings
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
-def _err(line: str) -> None:
+def print_error(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
-def _load(path: str, overrides: Sequence[str]) -> Config | None:
+def load_or_report(path: str, overrides: Sequence[str]) -> Config | None:
     """The validated config, or None after printing every error to stderr; a table the
     experiment's kind does not read is a warning line (``table_warnings``)."""
     try:
         cfg = load_config(path, list(overrides))
     except ConfigError as e:
         for line in e.messages:
-            _err(line)
+            print_error(line)
         return None
     for line in table_warnings(path, cfg, overrides):
-        _err(line)
+        print_error(line)
     return cfg
 
 

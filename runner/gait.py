@@ -89,13 +89,18 @@ def forward_axis(slope_deg: float) -> np.ndarray:
     return np.array([np.cos(a), 0.0, np.sin(a)])
 
 
-def step_events(traj, model, contact: np.ndarray, forward: np.ndarray) -> list[tuple[int, int]]:
-    """The steps, time-ordered (frame, foot 0 = left / 1 = right): touchdowns that land
-    after a swing *ahead of the other foot* (a trailing foot's touch, or a sole rocking
-    back onto its heel, lands behind and is no step)."""
+def foot_forward(traj, model, forward: np.ndarray) -> np.ndarray:
+    """[T+1, 2] m: the left and right foot bodies' positions along ``forward``."""
     names = list(model.body_name)
     feet = [names.index("left_foot"), names.index("right_foot")]
-    foot_fwd = traj.body_pos[:, feet, :] @ forward  # [T+1, 2]
+    return traj.body_pos[:, feet, :] @ forward
+
+
+def step_events(contact: np.ndarray, foot_fwd: np.ndarray) -> list[tuple[int, int]]:
+    """The steps, time-ordered (frame, foot 0 = left / 1 = right), from ``foot_contacts``
+    and ``foot_forward``: touchdowns that land after a swing *ahead of the other foot* (a
+    trailing foot's touch, or a sole rocking back onto its heel, lands behind and is no
+    step)."""
     steps = []
     for k in range(2):
         steps += [(t, k) for t in touchdowns(contact[:, k])
@@ -130,10 +135,8 @@ def measure(traj, model, *, dt: float, slope_deg: float, in_band_whole: bool) ->
     contact = foot_contacts(traj, model)
     if contact is None or n_frames < 2:
         return out
-    names = list(model.body_name)
-    feet = [names.index("left_foot"), names.index("right_foot")]
-    foot_fwd = traj.body_pos[:, feet, :] @ forward  # [T+1, 2]
-    steps = step_events(traj, model, contact, forward)
+    foot_fwd = foot_forward(traj, model, forward)
+    steps = step_events(contact, foot_fwd)
     strides = []
     for k in range(2):
         td = [t for t, foot in steps if foot == k]

@@ -39,7 +39,7 @@ def cmd_resume(args: argparse.Namespace) -> int:
 
     path = Path(args.dir)
     if not (path / CONFIG).is_file():
-        run._err(f"cpg: {path}: no {CONFIG}; not a run directory")
+        run.print_error(f"cpg: {path}: no {CONFIG}; not a run directory")
         return run.EXIT_USAGE
     # A sweep checkpoints each point in points/<label>/ (runner.sweep). A run killed
     # before its first checkpoint has none: it starts again from generation 0.
@@ -50,17 +50,19 @@ def cmd_resume(args: argparse.Namespace) -> int:
     if (path / MANIFEST).is_file():
         old = json.loads((path / MANIFEST).read_text(encoding="utf-8"))
         if old.get("status") == "complete" and not args.remeasure:
-            run._err(f"cpg: {path}: the run is already complete (--remeasure to measure again)")
+            run.print_error(
+                f"cpg: {path}: the run is already complete (--remeasure to measure again)"
+            )
             return run.EXIT_USAGE
         old.pop("previous_manifests", None)
         previous.append(old)
-    cfg = run._load(str(path / CONFIG), [])
+    cfg = run.load_or_report(str(path / CONFIG), [])
     if cfg is None:
         return run.EXIT_USAGE
     try:
         experiment = resolve(cfg.experiment.kind)
     except (ImportError, AttributeError) as e:
-        run._err(f"cpg: experiment {cfg.experiment.kind!r} is not available: {e}")
+        run.print_error(f"cpg: experiment {cfg.experiment.kind!r} is not available: {e}")
         return run.EXIT_FAILED
     rundir = RunDir(path)
     if args.remeasure:

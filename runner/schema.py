@@ -22,7 +22,7 @@ from runner import config as _config
 from runner import config_sweep
 from runner.config import meta
 from runner.experiments import EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS, TABLES
-from runner.schema_modulation import CoefSchedule, Modulation, as_schedule
+from runner.schema_modulation import CoefSchedule, Modulation, as_schedule, speeds_per_knot
 from runner.schema_networks import NTU as _NTU
 from runner.schema_networks import Census, CensusSetting, Fig1, Fig2  # noqa: F401 (re-exported)
 
@@ -516,7 +516,7 @@ class Config:
                     f"experiment.kind {self.experiment.kind!r} needs a number",
                 )
             )
-        n_steps = round(self.fitness.episode / self.physics.dt)
+        n_steps = steps(self.fitness.episode, self.physics.dt)
         if self.experiment.kind in EVOLUTION_KINDS and n_steps > MAX_EPISODE_STEPS:
             errors.append(
                 (
@@ -525,15 +525,9 @@ class Config:
                     f"the episode kernel's {MAX_EPISODE_STEPS:.3g} (its step counter is 32-bit)",
                 )
             )
-        knots = len(self.ctrnn.schedule.times)
-        if self.fitness.target_speed and len(self.fitness.target_speed) != knots:
-            errors.append(
-                (
-                    "fitness.target_speed",
-                    f"needs one speed per knot of ctrnn.coef ({knots}), "
-                    f"got {len(self.fitness.target_speed)}",
-                )
-            )
+        mismatch = speeds_per_knot(self.fitness.target_speed, self.ctrnn.schedule, "ctrnn.coef")
+        if mismatch:
+            errors.append(("fitness.target_speed", mismatch))
         if self.experiment.kind in EVOLUTION_KINDS and self.ctrnn.n_neurons != (
             self.physics.n_joints
         ):

@@ -89,6 +89,13 @@ def coef_label(coef: float | CoefSchedule) -> str:
     return coef.label() if isinstance(coef, CoefSchedule) else f"{coef:g}"
 
 
+def speeds_per_knot(speeds, schedule: CoefSchedule, what: str) -> str | None:
+    """The error of commanded speeds that are not one per knot of ``schedule`` (none
+    given is no error), else None."""
+    n, k = len(speeds), len(schedule.times)
+    return f"needs one speed per knot of {what} ({k}), got {n}" if n and n != k else None
+
+
 def resolve_path(path: str) -> Path:
     """A champion path as written: absolute, else from the working directory, else from
     the project root (where the committed champions live)."""
@@ -115,10 +122,8 @@ class ModulationSchedule:
     )
 
     def check(self) -> list[tuple[str, str]]:
-        n, k = len(self.target_speed), len(self.coef.times)
-        if n and n != k:
-            return [("target_speed", f"needs one speed per knot of coef ({k}), got {n}")]
-        return []
+        mismatch = speeds_per_knot(self.target_speed, self.coef, "coef")
+        return [("target_speed", mismatch)] if mismatch else []
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ import numpy as np
 from runner import analysis, gait, replay
 from runner.evolution import score, segment_walked
 from runner.evolution import segments as segments_of
+from runner.schema import steps as steps_of
 from runner.schema_modulation import CoefSchedule, constant, resolve_path
 
 MIN_WINDOW_S = 1.0  # s: a shorter window (a fall soon after a change) gives no numbers
@@ -103,8 +104,7 @@ def _schedule_row(name, c_cfg, champ, s, m):
     walked = segment_walked(result, r_cfg)[0]
     steps = _steps(traj, model, r_cfg)
     last = len(traj.com) - 1
-    knots = [round(t / dt) for t in s.coef.times[1:]]
-    bounds = [0, *knots, round(m.episode / dt)]
+    bounds = [steps_of(t, dt) for t in segments_of(r_cfg)]  # the fitness's segments
     segments = []
     for k in range(len(bounds) - 1):
         start, end = bounds[k], min(bounds[k + 1], last)
@@ -142,7 +142,8 @@ def _steps(traj, model, cfg) -> list[tuple[int, int]]:
     contact = gait.foot_contacts(traj, model)
     if contact is None:
         return []
-    return gait.step_events(traj, model, contact, gait.forward_axis(cfg.physics.slope_deg))
+    forward = gait.forward_axis(cfg.physics.slope_deg)
+    return gait.step_events(contact, gait.foot_forward(traj, model, forward))
 
 
 def window_gait(traj, model, cfg, steps, start: float, end: float) -> dict:
