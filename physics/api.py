@@ -17,6 +17,7 @@ import taichi as ti
 
 from physics.contacts import contact_candidates
 from physics.dynamics import func_mass_matrix
+from physics.ground import MAX_PLANES, Ground
 from physics.kinematics import F, func_body_twists, func_forward_kinematics
 from physics.model import BipedModel, quat_to_mat
 from physics.solver import func_step
@@ -133,37 +134,47 @@ class ModelFields:
 class SimParams:
     """Scalars of a simulation as 0-d fields (read as x[None] in kernels).
 
-    Attributes: dt s; gravity vec3 m/s^2; plane_normal, plane_tangent1 (up the slope),
-    plane_tangent2 (+y) unit vec3; mu (friction coefficient); n_iter (PGS sweeps, i32);
-    beta (Baumgarte factor); slop m; cfm (row regularisation).
+    Attributes: dt s; gravity vec3 m/s^2; the ground (``physics.ground.Ground``):
+    n_planes (i32) and per plane k < MAX_PLANES plane_normal[k], plane_tangent1[k] (up
+    its slope) unit vec3 and plane_offset[k] m (the plane n . p = d), plane_tangent2 (+y,
+    shared by every plane); mu (friction coefficient); n_iter (PGS sweeps, i32); beta
+    (Baumgarte factor); slop m; cfm (row regularisation).
     """
 
-    def __init__(self, dt, gravity, slope_deg, friction, n_iter, beta, slop, cfm):
+    def __init__(self, dt, gravity, ground: Ground, friction, n_iter, beta, slop, cfm):
         self.dt = ti.field(F, ())
         self.gravity = ti.Vector.field(3, F, ())
-        self.plane_normal = ti.Vector.field(3, F, ())
-        self.plane_tangent1 = ti.Vector.field(3, F, ())
+        self.n_planes = ti.field(ti.i32, ())
+        self.plane_normal = ti.Vector.field(3, F, MAX_PLANES)
+        self.plane_tangent1 = ti.Vector.field(3, F, MAX_PLANES)
+        self.plane_offset = ti.field(F, MAX_PLANES)
         self.plane_tangent2 = ti.Vector.field(3, F, ())
         self.mu = ti.field(F, ())
         self.n_iter = ti.field(ti.i32, ())
         self.beta = ti.field(F, ())
         self.slop = ti.field(F, ())
         self.cfm = ti.field(F, ())
-        self.set(dt, gravity, slope_deg, friction, n_iter, beta, slop, cfm)
+        self.set(dt, gravity, ground, friction, n_iter, beta, slop, cfm)
 
-    def set(self, dt, gravity, slope_deg, friction, n_iter, beta, slop, cfm) -> None:
-        """Set every scalar (no recompile: they are 0-d fields)."""
-        s = np.deg2rad(slope_deg)
+    def set(self, dt, gravity, ground: Ground, friction, n_iter, beta, slop, cfm) -> None:
+        """Set every scalar (no recompile: they are fields)."""
         self.dt[None] = dt
         self.gravity[None] = (0.0, 0.0, gravity)
-        self.plane_normal[None] = (-np.sin(s), 0.0, np.cos(s))
-        self.plane_tangent1[None] = (np.cos(s), 0.0, np.sin(s))
-        self.plane_tangent2[None] = (0.0, 1.0, 0.0)
+        self.set_ground(ground)
         self.mu[None] = friction
         self.n_iter[None] = n_iter
         self.beta[None] = beta
         self.slop[None] = slop
         self.cfm[None] = cfm
+
+    def set_ground(self, ground: Ground) -> None:
+        k = ground.n_planes
+        pad = np.zeros((MAX_PLANES - k, 3))
+        self.n_planes[None] = k
+        self.plane_normal.from_numpy(np.concatenate([ground.normals(), pad]))
+        self.plane_tangent1.from_numpy(np.concatenate([ground.tangents(), pad]))
+        self.plane_offset.from_numpy(np.array(list(ground.offsets) + [0.0] * (MAX_PLANES - k)))
+        self.plane_tangent2[None] = (0.0, 1.0, 0.0)
 
 
 @ti.data_oriented
@@ -176,9 +187,10 @@ class StateFields:
         [i_e, i_j] N m, a torque applied at the hinge besides the motor (a spring actuator;
         zero unless a caller sets it).
     Outputs: joint_torque [i_e, i_j] N m (motor torque of the last step); n_contacts,
-        contact_cand, contact_pos (m), contact_dist (m, < 0 penetrating) [i_e, i_c].
+        contact_cand, contact_pos (m), contact_dist (m, < 0 penetrating), contact_plane
+        (the ground plane it touches) [i_e, i_c].
     Warm start: motor_mode [i_e, i_j] (active set), motor_lambda, limit_lambda [i_e, i_j, 2],
-        cand_lambda [i_e, i_cand, 3] (N s).
+        cand_lambda [i_e, plane * n_cand + i_cand, 3] (N s, per candidate and ground plane).
     Scratch (per step): xpos, xrot, xcom, xinert, twist_w/v, acc_w/v, frc_n/f, ci_m/h/rot
         [i_e, i_b]; dof_a, dof_u [i_e, i_dof]; row_* [i_e, i_row].
     """
@@ -202,7 +214,7 @@ class StateFields:
         self.joint_applied = ti.field(F, (n, nj))
         self.limit_lambda = ti.field(F, (n, nj, 2))
         self.motor_lambda = ti.field(F, (n, nj))
-        self.cand_lambda = ti.field(F, (n, max(mf.n_cand, 1), 3))
+        self.cand_lambda = ti.field(F, (n, max(mf.n_cand, 1) * MAX_PLANES, 3))
         self.xpos, self.xrot, self.xcom, self.xinert = v3(n, nb), m3(n, nb), v3(n, nb), m3(n, nb)
         self.twist_w, self.twist_v, self.acc_w, self.acc_v = (v3(n, nb) for _ in range(4))
         self.frc_n, self.frc_f = v3(n, nb), v3(n, nb)
@@ -214,6 +226,7 @@ class StateFields:
         self.contact_pos = v3(n, mc)
         self.contact_dist = ti.field(F, (n, mc))
         self.contact_key = ti.field(F, (n, mc))
+        self.contact_plane = ti.field(ti.i32, (n, mc))
         self.row_jac = ti.field(F, (n, mr, nd))
         self.row_w = ti.field(F, (n, mr, nd))
         self.mass = ti.field(F, (n, nd, nd))
@@ -323,6 +336,8 @@ class BipedSim:
         n_envs: number of bipeds N.
         dt: s, time step (the paper: 0.01).
         slope_deg: ground slope in degrees, rising along +x (the paper: 0 and 8.6).
+        ground: a ``physics.ground.Ground`` instead of the one plane of ``slope_deg``
+            (a profile along x; the bipeds start on the plane under x = 0).
         friction: Coulomb coefficient mu; the default FRICTION_MAX means "no slipping".
         gravity: m/s^2 along world z (the paper: -9.81).
         n_iter: PGS sweeps per step. beta, slop, cfm: see physics/solver.py.
@@ -338,6 +353,7 @@ class BipedSim:
         *,
         dt: float = 0.01,
         slope_deg: float = 0.0,
+        ground: Ground | None = None,
         friction: float = FRICTION_MAX,
         gravity: float = GRAVITY,
         n_iter: int = DEFAULT_ITERATIONS,
@@ -348,24 +364,27 @@ class BipedSim:
     ):
         self.model_np = model
         self.n_envs = n_envs
-        self.slope_deg = slope_deg
+        self.ground = ground or Ground.plane(slope_deg)
         self.model = ModelFields(model)
-        self.params = SimParams(dt, gravity, slope_deg, friction, n_iter, beta, slop, cfm)
+        self.params = SimParams(dt, gravity, self.ground, friction, n_iter, beta, slop, cfm)
         self.state = StateFields(self.model, n_envs, max_contacts)
         self.reset()
 
     # -- set ------------------------------------------------------------------------
 
-    def configure(self, *, dt=None, slope_deg=None, friction=None, gravity=None, n_iter=None):
-        """Change scalars without recompiling (they are 0-d fields); then call reset()."""
+    def configure(
+        self, *, dt=None, slope_deg=None, ground=None, friction=None, gravity=None, n_iter=None
+    ):
+        """Change scalars without recompiling (they are fields); then call reset().
+        ``slope_deg`` sets one plane, ``ground`` a ``physics.ground.Ground``."""
         p = self.params
         if dt is not None:
             p.dt[None] = dt
         if slope_deg is not None:
-            self.slope_deg = slope_deg
-            s = np.deg2rad(slope_deg)
-            p.plane_normal[None] = (-np.sin(s), 0.0, np.cos(s))
-            p.plane_tangent1[None] = (np.cos(s), 0.0, np.sin(s))
+            ground = Ground.plane(slope_deg)
+        if ground is not None:
+            self.ground = ground
+            p.set_ground(ground)
         if friction is not None:
             p.mu[None] = friction
         if gravity is not None:
@@ -381,7 +400,7 @@ class BipedSim:
         motor targets; torque bounds go back to the model's joint_max_torque.
         """
         m, n = self.model_np, self.n_envs
-        p0, q0, j0 = m.standing_pose(self.slope_deg)
+        p0, q0, j0 = m.standing_pose(self.ground.slope_at(0.0))
         kernel_clear(self.state)
         self.state.base_pos.from_numpy(_rows(p0 if base_pos is None else base_pos, n, 3))
         quat = _rows(q0 if base_quat is None else base_quat, n, 4)
@@ -469,9 +488,9 @@ class BipedSim:
         rot = self.body_rot()
         cb, cp, cr = self.model.cand_body.to_numpy(), self.model.cand_pos.to_numpy(), None
         cr = self.model.cand_radius.to_numpy()
-        normal = self.params.plane_normal[None].to_numpy()
         world = pos[:, cb] + np.einsum("nkij,kj->nki", rot[:, cb], cp)
-        return np.maximum(-(world @ normal - cr[None]).min(1), 0.0)
+        separation, _ = self.ground.separation(world)
+        return np.maximum(-(separation - cr[None]).min(1), 0.0)
 
     def energy(self):
         """(kinetic (N,), potential (N,)) J, potential relative to z = 0."""

@@ -6,12 +6,17 @@ hull of a body's candidates are kept: a plane can only touch a rigid body's hull
 inner corners of the concave sole (and the shared corners of its segments) never make
 contacts. That keeps a foot at 28 candidates instead of 48.
 
-The plane passes through the world origin with unit normal ``n`` (the 8.6 degree slope
-rises along +x: n = (-sin s, 0, cos s)). A candidate is an active contact when its
-separation ``dist = n . p - radius`` is below ``CONTACT_MARGIN`` now or would be after
-one free step (speculative contact: a row with a positive separation only forbids
-closing the gap faster than dist / dt, so a fast foot stops at the surface instead of
-sinking one step deep into it).
+The ground is one plane or a profile of planes along x (``physics.ground``): plane k has
+unit normal ``n_k`` (the 8.6 degree slope rises along +x: n = (-sin s, 0, cos s)) and
+offset ``d_k``. The solid ground is the union of the half-spaces under the planes, so
+the air is the intersection of the half-spaces above them: each plane is a constraint
+of its own, and a candidate makes one contact per plane it is near, with separation
+``dist = n_k . p - d_k - radius`` (with one plane through the origin, ``n . p - radius``).
+Far from a corner only one plane is near; in a valley a point may touch both. A
+(candidate, plane) pair is an active contact when its separation is below
+``CONTACT_MARGIN`` now or would be after one free step (speculative contact: a row with a
+positive separation only forbids closing the gap faster than dist / dt, so a fast foot
+stops at the surface instead of sinking one step deep into it).
 """
 
 import numpy as np
@@ -70,57 +75,84 @@ def contact_candidates(model: BipedModel, n_dirs: int = 6000):
 
 
 @ti.func
+def func_contact_id(model: ti.template(), i_k, plane):
+    """The warm-start row of candidate i_k against ground plane ``plane``."""
+    return plane * model.n_cand + i_k
+
+
+@ti.func
+def func_ground_separation(params: ti.template(), p):
+    """(separation m, plane index) of world point ``p`` from the ground: the smallest
+    ``n_k . p - d_k`` and the k that attains it (the first on a tie)."""
+    sep = params.plane_normal[0].dot(p) - params.plane_offset[0]
+    plane = 0
+    for k in range(1, params.n_planes[None]):
+        d = params.plane_normal[k].dot(p) - params.plane_offset[k]
+        if d < sep:
+            sep = d
+            plane = k
+    return sep, plane
+
+
+@ti.func
 def func_contacts(model: ti.template(), state: ti.template(), params: ti.template(), i_e):
     """Detect the active contacts of biped i_e.
 
     Needs body frames and twists (func_forward_kinematics, func_body_twists). Writes
     state.n_contacts[i_e], and for i_c < n_contacts: contact_cand (candidate index),
     contact_pos (world point on the body surface, m), contact_dist (separation, m,
-    negative when penetrating). Zeroes the warm-start impulses of inactive candidates.
-    When more than max_contacts are active the ones with the largest min(dist, dist_next)
-    are dropped; losing a penetrating one sets state.errno[i_e] = ERR_CONTACT_OVERFLOW.
+    negative when penetrating), contact_plane (the ground plane touched). Zeroes the
+    warm-start impulses of inactive (candidate, plane) pairs. When more than max_contacts are active
+    the ones with the largest min(dist, dist_next) are dropped; losing a penetrating one
+    sets state.errno[i_e] = ERR_CONTACT_OVERFLOW.
     """
-    normal = params.plane_normal[None]
     dt = params.dt[None]
-    g_n = normal.dot(params.gravity[None])
+    gravity = params.gravity[None]
     n_c = 0
     for i_k in range(model.n_cand):
         i_b = model.cand_body[i_k]
         rot = state.xrot[i_e, i_b]
         p = state.xpos[i_e, i_b] + rot @ model.cand_pos[i_k]
         radius = model.cand_radius[i_k]
-        dist = normal.dot(p) - radius
-        p_surf = p - radius * normal
-        vel = state.twist_v[i_e, i_b] + state.twist_w[i_e, i_b].cross(p_surf)
-        dist_next = dist + dt * normal.dot(vel) + dt * dt * g_n
-        key = ti.min(dist, dist_next)
-        if key < CONTACT_MARGIN:
-            slot = -1
-            if n_c < state.max_contacts:
-                slot = n_c
-                n_c += 1
+        for plane in range(params.n_planes[None]):
+            normal = params.plane_normal[plane]
+            dist = normal.dot(p) - params.plane_offset[plane] - radius
+            p_surf = p - radius * normal
+            vel = state.twist_v[i_e, i_b] + state.twist_w[i_e, i_b].cross(p_surf)
+            dist_next = dist + dt * normal.dot(vel) + dt * dt * normal.dot(gravity)
+            key = ti.min(dist, dist_next)
+            i_w = func_contact_id(model, i_k, plane)
+            if key < CONTACT_MARGIN:
+                slot = -1
+                if n_c < state.max_contacts:
+                    slot = n_c
+                    n_c += 1
+                else:
+                    # Full: evict the contact least likely to touch, if this one is likelier.
+                    worst = ti.cast(-1e30, F)
+                    w_slot = 0
+                    for i_c in range(state.max_contacts):
+                        if state.contact_key[i_e, i_c] > worst:
+                            worst = state.contact_key[i_e, i_c]
+                            w_slot = i_c
+                    if worst > key:
+                        slot = w_slot
+                        if state.contact_dist[i_e, slot] < 0.0:
+                            state.errno[i_e] = ERR_CONTACT_OVERFLOW  # a penetrating one is lost
+                        evicted = func_contact_id(
+                            model, state.contact_cand[i_e, slot], state.contact_plane[i_e, slot]
+                        )
+                        for k in ti.static(range(3)):
+                            state.cand_lambda[i_e, evicted, k] = 0.0
+                    elif dist < 0.0:
+                        state.errno[i_e] = ERR_CONTACT_OVERFLOW
+                if slot >= 0:
+                    state.contact_cand[i_e, slot] = i_k
+                    state.contact_pos[i_e, slot] = p_surf
+                    state.contact_dist[i_e, slot] = dist
+                    state.contact_key[i_e, slot] = key
+                    state.contact_plane[i_e, slot] = plane
             else:
-                # Full: evict the contact least likely to touch, if this one is likelier.
-                worst = ti.cast(-1e30, F)
-                w_slot = 0
-                for i_c in range(state.max_contacts):
-                    if state.contact_key[i_e, i_c] > worst:
-                        worst = state.contact_key[i_e, i_c]
-                        w_slot = i_c
-                if worst > key:
-                    slot = w_slot
-                    if state.contact_dist[i_e, slot] < 0.0:
-                        state.errno[i_e] = ERR_CONTACT_OVERFLOW  # a penetrating one is lost
-                    for k in ti.static(range(3)):
-                        state.cand_lambda[i_e, state.contact_cand[i_e, slot], k] = 0.0
-                elif dist < 0.0:
-                    state.errno[i_e] = ERR_CONTACT_OVERFLOW
-            if slot >= 0:
-                state.contact_cand[i_e, slot] = i_k
-                state.contact_pos[i_e, slot] = p_surf
-                state.contact_dist[i_e, slot] = dist
-                state.contact_key[i_e, slot] = key
-        else:
-            for k in ti.static(range(3)):
-                state.cand_lambda[i_e, i_k, k] = 0.0
+                for k in ti.static(range(3)):
+                    state.cand_lambda[i_e, i_w, k] = 0.0
     state.n_contacts[i_e] = n_c

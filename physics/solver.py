@@ -17,8 +17,9 @@ a target velocity b_r; one update is
 Rows, solved in this order (the last ones win where rows fight):
 - motors (ODE's velocity motor): J = e_j, b = target rate, |lambda| <= max_torque dt;
 - joint limits (unilateral), speculative within LIMIT_MARGIN;
-- contacts: a normal row (lambda >= 0) then two friction rows along the plane's fixed
-  tangents, |lambda_t| <= mu lambda_n (a friction pyramid).
+- contacts: a normal row (lambda >= 0) along the normal of the ground plane it touches,
+  then two friction rows along that plane's tangents (up its slope, +y),
+  |lambda_t| <= mu lambda_n (a friction pyramid).
 Penetration (and limit overshoot) is corrected softly: the normal row asks for a
 separating velocity beta * (depth - slop) / dt (Baumgarte). Impulses are warm-started
 from the previous step (contacts by candidate point, motors and limits by joint).
@@ -26,7 +27,7 @@ from the previous step (contacts by candidate point, motors and limits by joint)
 
 import taichi as ti
 
-from physics.contacts import func_contacts
+from physics.contacts import func_contact_id, func_contacts
 from physics.direct import (
     ROW_FRICTION,
     ROW_LIMIT_HI,
@@ -254,19 +255,22 @@ def func_build_rows(model: ti.template(), state: ti.template(), params: ti.templ
                     r = func_finish_free_row(
                         model, state, i_e, r, cfm, ROW_LIMIT_LO + side, i_j, lam0
                     )
-    normal = params.plane_normal[None]
-    tangent1, tangent2 = params.plane_tangent1[None], params.plane_tangent2[None]
+    tangent2 = params.plane_tangent2[None]
     for i_c in range(state.n_contacts[i_e]):
         i_k = state.contact_cand[i_e, i_c]
         i_b = model.cand_body[i_k]
         p = state.contact_pos[i_e, i_c]
+        plane = state.contact_plane[i_e, i_c]
+        normal = params.plane_normal[plane]
+        tangent1 = params.plane_tangent1[plane]
+        i_w = func_contact_id(model, i_k, plane)
         r_normal = r
         func_point_row(model, state, i_e, r, i_b, p, normal)
         state.row_b[i_e, r] = func_soft_target(state.contact_dist[i_e, i_c], dt, beta, slop)
         state.row_lo[i_e, r] = 0.0
         state.row_hi[i_e, r] = 1e30
-        lam0 = state.cand_lambda[i_e, i_k, 0]
-        r = func_finish_free_row(model, state, i_e, r, cfm, ROW_NORMAL, i_k, lam0)
+        lam0 = state.cand_lambda[i_e, i_w, 0]
+        r = func_finish_free_row(model, state, i_e, r, cfm, ROW_NORMAL, i_w, lam0)
         for t in range(2):
             d = tangent1
             if t == 1:
@@ -275,8 +279,8 @@ def func_build_rows(model: ti.template(), state: ti.template(), params: ti.templ
             state.row_b[i_e, r] = 0.0
             state.row_lo[i_e, r] = r_normal  # a friction row keeps its normal row here
             state.row_hi[i_e, r] = 0.0
-            lam0 = state.cand_lambda[i_e, i_k, 1 + t]
-            r = func_finish_free_row(model, state, i_e, r, cfm, ROW_FRICTION + t, i_k, lam0)
+            lam0 = state.cand_lambda[i_e, i_w, 1 + t]
+            r = func_finish_free_row(model, state, i_e, r, cfm, ROW_FRICTION + t, i_w, lam0)
     return r
 
 
