@@ -55,8 +55,12 @@ def estimate(cfg) -> Cost | None:
         evo, n = point.evolution, point.ctrnn.n_neurons
         runs = len(evo.strategies) * evo.runs
         n_steps = steps_of(point.fitness.episode, point.physics.dt)
+        if point.experiment.kind == "feedback":  # every controller evolves its own runs
+            runs *= len(point.feedback.controllers)
         steps += float(runs) * evo.population * evo.generations * n_steps
-        genes = max(genome.get_strategy(s).n_genes(n) for s in evo.strategies)
+        genes = max(
+            genome.genome_length(genome.get_strategy(s), n, point.sensors) for s in evo.strategies
+        )
         # genomes, offspring and their decoded networks (float64 and float32 copies)
         ga = max(ga, float(runs) * evo.population * (3 * genes + 2 * (n * n + 2 * n)) * _F64)
         kept = max(kept, float(runs) * evo.generations * (genes + 8) * _F64)

@@ -39,10 +39,12 @@ import taichi as ti
 from ctrnn import kernels as ctrnn_kernels
 from ctrnn.fields import CTRNNFields
 from physics import api as physics_api
+from physics.contacts import func_ground_separation
 from physics.kinematics import func_forward_kinematics
 from physics.solver import func_step as physics_step
 from runner.schema import steps
 from runner.schema_modulation import MAX_KNOTS
+from runner.schema_sensors import MAX_SENSORS
 
 MAPPING_VELOCITY = 0
 MAPPING_SERVO = 1
@@ -87,9 +89,13 @@ class EpisodeFields:
         segment_distance: [capacity, MAX_KNOTS] f64, m, ``distance`` at the last step
             simulated in each segment of the coef schedule (segment k: from knot k to
             knot k + 1); 0 for segments not reached. A speed-tracking fitness reads it.
+        sensor_weight: [capacity, n_neurons, MAX_SENSORS] f32, the weight of sensor s
+            (``runner.schema_sensors.SENSORS`` order) into neuron i's input I_i.
+        coef_gain: [capacity] f32, surface-driven coef: Eq. 4's coef is the schedule's
+            value plus this times the sensed ground slope (rad), at least 0.
     """
 
-    def __init__(self, capacity: int):
+    def __init__(self, capacity: int, n_neurons: int):
         self.capacity = capacity
         self.adapt = ti.field(ti.i32, capacity)
         self.distance = ti.field(ti.f64, capacity)
@@ -98,6 +104,8 @@ class EpisodeFields:
         self.height0 = ti.field(ti.f64, capacity)
         self.forward0 = ti.field(ti.f64, capacity)
         self.segment_distance = ti.field(ti.f64, (capacity, MAX_KNOTS))
+        self.sensor_weight = ti.field(ti.f32, (capacity, n_neurons, MAX_SENSORS))
+        self.coef_gain = ti.field(ti.f32, capacity)
 
 
 @ti.data_oriented
@@ -120,15 +128,18 @@ class EpisodeSettings:
             N m/rad, damping: f64 N m s/rad, max_torque: f64 N m (spring).
         height_lo, height_hi: f64, fractions of the initial height. height_ref: i32,
             HEIGHT_*.
+        sensing: i32, 1 when the sensors act (inputs or a surface-driven coef; 0 keeps the
+            inputs at 0 and coef the schedule's). sensor_scale: [MAX_SENSORS] f32, factor
+            on each raw reading. foot_left, foot_right: i32, the foot bodies (-1: none).
     """
 
     _I32 = (
         "n_warmup", "n_steps", "net_steps", "rule", "mapping", "height_ref", "coef_knots",
-        "coef_linear",
+        "coef_linear", "sensing", "foot_left", "foot_right",
     )  # fmt: skip
     _F32 = ("dt_net", "bias_limit", "noise_std")
     _F64 = ("vmax", "gain", "stiffness", "damping", "max_torque", "height_lo", "height_hi")
-    _NAMES = frozenset(_I32 + _F32 + _F64 + ("seed", "coef"))
+    _NAMES = frozenset(_I32 + _F32 + _F64 + ("seed", "coef", "sensor_scale"))
 
     def __init__(self, **values):
         for name in self._I32:
@@ -140,6 +151,7 @@ class EpisodeSettings:
         self.seed = ti.field(ti.u32, ())
         self.coef_times = ti.field(ti.f32, MAX_KNOTS)
         self.coef_values = ti.field(ti.f32, MAX_KNOTS)
+        self.sensor_scale = ti.field(ti.f32, MAX_SENSORS)
         self.set(**values)
 
     def set(self, **values) -> None:
@@ -148,6 +160,8 @@ class EpisodeSettings:
                 raise TypeError(f"EpisodeSettings has no setting {name!r}")
             if name == "coef":
                 self._set_coef(*value)
+            elif name == "sensor_scale":
+                self.sensor_scale.from_numpy(np.asarray(value, np.float32))
             else:
                 getattr(self, name)[None] = value
 
@@ -165,12 +179,15 @@ class EpisodeSettings:
         return getattr(self, name)[None]
 
     @classmethod
-    def values_from_config(cls, cfg) -> dict:
-        """The settings of a config's ``[ctrnn]``, ``[coupling]``, ``[fitness]`` and
-        ``[physics]`` tables."""
+    def values_from_config(cls, cfg, model) -> dict:
+        """The settings of a config's ``[ctrnn]``, ``[coupling]``, ``[fitness]``,
+        ``[physics]`` and ``[sensors]`` tables for the body ``model``."""
         from ctrnn.settings import RULE_CODES
 
-        c, k, f, p = cfg.ctrnn, cfg.coupling, cfg.fitness, cfg.physics
+        c, k, f, p, z = cfg.ctrnn, cfg.coupling, cfg.fitness, cfg.physics, cfg.sensors
+        names = list(model.body_name)
+        foot = {side: names.index(f"{side}_foot") if f"{side}_foot" in names else -1
+                for side in ("left", "right")}  # fmt: skip
         s = c.schedule
         return dict(
             n_warmup=f.warmup_steps,
@@ -191,6 +208,10 @@ class EpisodeSettings:
             height_lo=f.height_lo,
             height_hi=f.height_hi,
             height_ref=HEIGHT_CODES[f.height_of],
+            sensing=int(z.acts),
+            sensor_scale=z.scale_vector(),
+            foot_left=foot["left"],
+            foot_right=foot["right"],
         )
 
 
@@ -270,6 +291,36 @@ def func_coef_at(es: ti.template(), t):
 
 
 @ti.func
+def func_sensors(model: ti.template(), state: ti.template(), params: ti.template(), i_e, com, es):
+    """(readings, slope): biped i_e's sensor readings in ``SENSORS`` order, each times its
+    ``sensor_scale`` (ti.Vector(MAX_SENSORS), f32), and the raw slope (rad), from its state
+    after the last physics step: the left and right foot in contact (1 when the foot has
+    an active contact row of that step, else 0), the base body's pitch (rad, its rotation
+    about +y from upright) and pitch rate (rad/s), and the slope (rad) of the ground plane
+    nearest the COM ``com``."""
+    left = 0.0
+    right = 0.0
+    for i_c in range(state.n_contacts[i_e]):
+        i_b = model.cand_body[state.contact_cand[i_e, i_c]]
+        if i_b == es.foot_left[None]:
+            left = 1.0
+        elif i_b == es.foot_right[None]:
+            right = 1.0
+    rot = state.xrot[i_e, 0]
+    pitch = ti.atan2(rot[0, 2], rot[2, 2])
+    spin = ti.Vector.zero(ti.f64, 3)
+    for k in ti.static(range(model.n_base_dofs)):
+        spin += state.dof_a[i_e, k] * state.qvel[i_e, k]
+    _, plane = func_ground_separation(params, com)
+    normal = params.plane_normal[plane]
+    slope = ti.atan2(-normal[0], normal[2])
+    sensed = ti.Vector([left, right, pitch, spin[1], slope], ti.f32)
+    for k in ti.static(range(MAX_SENSORS)):
+        sensed[k] *= es.sensor_scale[k]
+    return sensed, slope
+
+
+@ti.func
 def func_network_steps(y, bias, weight, rate, inp, es: ti.template(), coef, adapt, net_id, step0):
     """``es.net_steps`` CTRNN steps (numbered step0 ...) on register values."""
     for k in range(es.net_steps[None]):
@@ -305,8 +356,9 @@ def kernel_episode(
         n_warmup = es.n_warmup[None]
         net_steps = es.net_steps[None]
         height_ref = es.height_ref[None]
-        normal = params.plane_normal[None]
-        forward = params.plane_tangent1[None]
+        forward = params.plane_tangent1[0]
+        sensing = es.sensing[None]
+        gain = ep.coef_gain[i_e]
         if begin != 0:
             coef0, _ = func_coef_at(es, 0.0)
             for t in range(n_warmup):
@@ -317,7 +369,8 @@ def kernel_episode(
                 )  # fmt: skip
             func_forward_kinematics(model, state, i_e)
             com0 = func_com(model, state, i_e)
-            ep.height0[i_e] = func_height_point(state, i_e, com0, height_ref).dot(normal)
+            h_point = func_height_point(state, i_e, com0, height_ref)
+            ep.height0[i_e], _ = func_ground_separation(params, h_point)
             ep.forward0[i_e] = com0.dot(forward)
             ep.distance[i_e] = 0.0
             for k in range(MAX_KNOTS):
@@ -333,6 +386,14 @@ def kernel_episode(
             if ended != END_TIME:
                 break
             coef, segment = func_coef_at(es, ti.cast(t, ti.f32))
+            if sensing != 0:
+                com = func_com(model, state, i_e)
+                sensed, slope = func_sensors(model, state, params, i_e, com, es)
+                for i_n in ti.static(range(net.n_neurons)):
+                    inp[i_n] = 0.0
+                    for k in ti.static(range(MAX_SENSORS)):
+                        inp[i_n] += ep.sensor_weight[i_e, i_n, k] * sensed[k]
+                coef = ti.max(coef + gain * ti.cast(slope, ti.f32), 0.0)
             y, bias = func_network_steps(
                 y, bias, weight, rate, inp, es, coef, adapt, net_id, n_warmup + t * net_steps
             )
@@ -345,7 +406,8 @@ def kernel_episode(
             else:
                 func_forward_kinematics(model, state, i_e)
                 com = func_com(model, state, i_e)
-                h = func_height_point(state, i_e, com, height_ref).dot(normal)
+                h_point = func_height_point(state, i_e, com, height_ref)
+                h, _ = func_ground_separation(params, h_point)
                 if h < es.height_lo[None] * h0:
                     ended = END_LOW
                 elif h > es.height_hi[None] * h0:
@@ -407,8 +469,8 @@ class Evaluator:
         self.params = physics_api.SimParams(*self._sim_values(p))
         self.state = physics_api.StateFields(self.model_fields, self.capacity, p.max_contacts)
         self.net = CTRNNFields(self.capacity, self.n_neurons)
-        self.ep = EpisodeFields(self.capacity)
-        self.settings = EpisodeSettings(**EpisodeSettings.values_from_config(cfg))
+        self.ep = EpisodeFields(self.capacity, self.n_neurons)
+        self.settings = EpisodeSettings(**EpisodeSettings.values_from_config(cfg, self.model))
         self._set_physics(p, self.model)
         self.cfg = cfg
 
@@ -417,7 +479,7 @@ class Evaluator:
         return (
             p.dt,
             physics_api.GRAVITY,
-            p.slope_deg,
+            p.ground_profile,
             p.friction,
             p.iterations,
             p.erp,
@@ -428,7 +490,7 @@ class Evaluator:
     def _set_physics(self, p, model) -> None:
         self.physics_cfg = p
         self.model = model
-        base_pos, base_quat, joint_q = model.standing_pose(p.slope_deg)
+        base_pos, base_quat, joint_q = model.standing_pose(p.ground_profile.slope_at(0.0))
         cap = self.capacity
         self._pose = (
             np.tile(base_pos, (cap, 1)),
@@ -461,14 +523,14 @@ class Evaluator:
             self.params.set(*self._sim_values(p))
             self._set_physics(p, model)
         self.cfg = cfg
-        self.settings.set(**EpisodeSettings.values_from_config(cfg))
+        self.settings.set(**EpisodeSettings.values_from_config(cfg, self.model))
 
     @property
     def n_steps(self) -> int:
         """Physics steps of an episode: episode / physics.dt (800 for 8 s at 0.01 s)."""
         return int(self.settings.value("n_steps"))
 
-    def evaluate(self, weight, tau, bias0, adapt):
+    def evaluate(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None):
         """Run the episodes of a batch of networks under the configured settings
         (``configure``: adaptation rule, coef schedule, bias clip, coupling, band).
 
@@ -476,6 +538,8 @@ class Evaluator:
             weight: [B, n, n] (``weight[i_e, i_post, i_pre]``), tau [B, n] (network time
                 units), bias0 [B, n]: decoded parameters (``runner.genome.decode``).
             adapt: [B] int, 1 for adaptive networks.
+            sensor_weight: [B, n, MAX_SENSORS] sensor-to-input weights, coef_gain [B]
+                (``runner.genome.decode_sensors``); None: zeros (no sensors).
 
         Returns:
             dict of arrays: ``distance`` [B] (m, float64), ``ended`` (END_*), ``steps``
@@ -486,7 +550,9 @@ class Evaluator:
         out = {k: [] for k in ("distance", "ended", "steps", "errno", "segment_distance")}
         for lo in range(0, n_total, self.capacity):
             hi = min(lo + self.capacity, n_total)
-            self.start(weight[lo:hi], tau[lo:hi], bias0[lo:hi], adapt[lo:hi])
+            sw = None if sensor_weight is None else sensor_weight[lo:hi]
+            gain = None if coef_gain is None else coef_gain[lo:hi]
+            self.start(weight[lo:hi], tau[lo:hi], bias0[lo:hi], adapt[lo:hi], sw, gain)
             t = 0
             while t < self.n_steps:
                 t = self.advance(t, min(t + LAUNCH_STEPS, self.n_steps))
@@ -499,9 +565,9 @@ class Evaluator:
         pad = np.full((self.capacity - len(a),) + a.shape[1:], fill, dtype=np.float64)
         return np.concatenate([np.asarray(a, dtype=np.float64), pad])
 
-    def start(self, weight, tau, bias0, adapt) -> None:
+    def start(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None) -> None:
         """Load a batch (at most ``capacity`` networks) and reset the bipeds; then
-        ``advance`` runs the warm-up and the steps."""
+        ``advance`` runs the warm-up and the steps (arguments as ``evaluate``)."""
         b = len(weight)
         if b > self.capacity:
             raise ValueError(f"{b} networks exceed the capacity {self.capacity}")
@@ -516,6 +582,12 @@ class Evaluator:
         ids[:b] = genome_ids(weight, tau, bias0)
         self.net.net_id.from_numpy(ids)
         self.ep.adapt.from_numpy(self._pad(adapt, 0).astype(np.int32))
+        if sensor_weight is None:
+            sensor_weight = np.zeros((b, n, MAX_SENSORS))
+        if coef_gain is None:
+            coef_gain = np.zeros(b)
+        self.ep.sensor_weight.from_numpy(self._pad(sensor_weight, 0.0).astype(np.float32))
+        self.ep.coef_gain.from_numpy(self._pad(coef_gain, 0.0).astype(np.float32))
         physics_api.kernel_clear(self.state)
         base_pos, base_quat, joint_q, max_torque = self._pose
         self.state.base_pos.from_numpy(base_pos)

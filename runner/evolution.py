@@ -160,7 +160,9 @@ class Evolution:
         self.evaluator = evaluator or Evaluator(cfg, evo.batch_bipeds)
         self.evaluator.configure(cfg)  # episode, coupling and fitness settings of this config
         self.ga_params = {
-            s: ga.GAParams.from_config(evo, genome.get_strategy(s).n_genes(self.n_neurons))
+            s: ga.GAParams.from_config(
+                evo, genome.genome_length(genome.get_strategy(s), self.n_neurons, cfg.sensors)
+            )
             for s in evo.strategies
         }
         self.config_text = dump_config(cfg)
@@ -225,23 +227,26 @@ class Evolution:
     # -- one generation -----------------------------------------------------------------
 
     def decode(self, r: RunSpec, genomes: np.ndarray):
+        """(weight, tau, bias0, sensor_weight, coef_gain) of run ``r``'s genomes."""
         c = self.cfg.ctrnn
         spec = genome.get_strategy(r.strategy)
-        return genome.decode(
-            spec, genomes, self.n_neurons, c.weight_range, c.bias_range, c.tau_range, r.seed
+        core, sensor_genes = genome.split(spec, genomes, self.n_neurons)
+        net = genome.decode(
+            spec, core, self.n_neurons, c.weight_range, c.bias_range, c.tau_range, r.seed
         )
+        return net + self.cfg.sensors.decode(sensor_genes, self.n_neurons)
 
     def step(self) -> dict:
         """Evaluate the current generation of every run, record it, tell the GAs."""
         cfg, evo = self.cfg, self.cfg.evolution
         pop = evo.population
         decoded = [self.decode(r, ga.ask(s)) for r, s in zip(self.runs, self.states, strict=True)]
-        weight = np.concatenate([d[0] for d in decoded])
-        tau = np.concatenate([d[1] for d in decoded])
-        bias0 = np.concatenate([d[2] for d in decoded])
+        weight, tau, bias0, sensor_weight, coef_gain = (
+            np.concatenate([d[k] for d in decoded]) for k in range(5)
+        )
         adapt = np.repeat([int(r.strategy == "adaptive") for r in self.runs], pop)
         t0 = time.monotonic()
-        result = self.evaluator.evaluate(weight, tau, bias0, adapt)
+        result = self.evaluator.evaluate(weight, tau, bias0, adapt, sensor_weight, coef_gain)
         eval_s = time.monotonic() - t0
         fitness, failed = score(result, cfg)
         n_net_steps = cfg.fitness.warmup_steps + self.evaluator.n_steps
@@ -330,11 +335,14 @@ class Evolution:
             final = gens[int(np.nanargmax(f))][None]
             key = f"{r.strategy}_{r.replicate:03d}"
             for what, genes in (("final", final), ("generation", gens)):
-                weight, tau, bias = self.decode(r, genes)
+                weight, tau, bias, sensor_weight, coef_gain = self.decode(r, genes)
                 arrays[f"{key}_{what}_genome"] = genes
                 arrays[f"{key}_{what}_weight"] = weight
                 arrays[f"{key}_{what}_tau"] = tau
                 arrays[f"{key}_{what}_bias0"] = bias
+                if self.cfg.sensors.acts:
+                    arrays[f"{key}_{what}_sensor_weight"] = sensor_weight
+                    arrays[f"{key}_{what}_coef_gain"] = coef_gain
             arrays[f"{key}_generation_fitness"] = f
             arrays[f"{key}_seed"] = np.array(r.seed)
         self.rundir.write_npz(CHAMPIONS, **arrays)

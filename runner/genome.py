@@ -9,7 +9,10 @@ to [0.5, 5] (``ctrnn.tau_range``). Gene layout, for n neurons:
 - last n genes: the time constants tau_i.
 
 So ``random`` has n^2 + 2n genes (48 for the simple biped, 99 for the complete one);
-``center_crossing`` and ``adaptive`` n^2 + n (42 / 90).
+``center_crossing`` and ``adaptive`` n^2 + n (42 / 90). With ``[sensors]``
+(``runner.schema_sensors``) the sensor genes follow: one weight per wired (sensor,
+neuron), then an evolved coef gain; the strategy's genes and their decoding are unchanged
+(``genome_length``, ``split``).
 
 Biases per strategy (``STRATEGIES``):
 
@@ -65,6 +68,18 @@ def get_strategy(name: str) -> Strategy:
     except KeyError:
         valid = ", ".join(repr(k) for k in STRATEGIES)
         raise ValueError(f"unknown strategy {name!r}; valid strategies: {valid}") from None
+
+
+def genome_length(strategy: Strategy, n_neurons: int, sensors) -> int:
+    """Genes of a genome: the strategy's, then the sensors' (``[sensors]``)."""
+    return strategy.n_genes(n_neurons) + sensors.n_genes(n_neurons)
+
+
+def split(strategy: Strategy, genomes: np.ndarray, n_neurons: int):
+    """(the strategy's genes, the sensor genes) of genomes [B, genome_length]."""
+    genomes = np.asarray(genomes, dtype=np.float64)
+    k = strategy.n_genes(n_neurons)
+    return genomes[:, :k], genomes[:, k:]
 
 
 def _scale(genes: np.ndarray, lo: float, hi: float) -> np.ndarray:

@@ -38,6 +38,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from physics.ground import Ground
 from physics.model import quat_to_mat
 from runner.rundir import RunDir
 from runner.trajectory import (  # noqa: F401  (re-exported for the loggers' callers)
@@ -169,36 +170,50 @@ def _model_shapes(model) -> tuple:
 
 def log_ground(
     rec: rr.RecordingStream,
-    slope_deg: float = 0.0,
+    ground: float | Ground = 0.0,
     x_range: tuple[float, float] = (-1.0, 5.0),
     half_width: float = 1.0,
     path: str = "world/ground",
 ) -> None:
-    """The ground plane (rising along +x by ``slope_deg``, through the origin) as a
-    thin static slab with grid lines every 0.5 m along the walking direction."""
-    s = np.deg2rad(slope_deg)
-    along = np.array([np.cos(s), 0.0, np.sin(s)])  # up the slope
-    normal = np.array([-np.sin(s), 0.0, np.cos(s)])
+    """The ground (``physics.ground.Ground``, or the slope in degrees of one plane through
+    the origin rising along +x) as thin static slabs, one per plane over the x where it is
+    the surface, with grid lines every 0.5 m of x."""
+    if not isinstance(ground, Ground):
+        ground = Ground.plane(ground)
     lo, hi = x_range
+    xs = np.linspace(lo, hi, 2001)
+    top = np.argmax(
+        [[ground.height_of_plane(k, x) for k in range(ground.n_planes)] for x in xs], axis=1
+    )
+    cuts = [0, *(np.flatnonzero(np.diff(top)) + 1).tolist(), len(xs) - 1]
     thick = 0.01
-    mid = 0.5 * (lo + hi) * along - 0.5 * thick * normal
-    # Rotation about +y by -s turns +x into `along`.
-    q = np.array([np.cos(-s / 2), 0.0, np.sin(-s / 2), 0.0])
+    centers, halves, quats, strips = [], [], [], []
+    side = np.array([0.0, half_width, 0.0])
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        k = int(top[a])
+        s = np.deg2rad(ground.slopes_deg[k])
+        normal = np.array([-np.sin(s), 0.0, np.cos(s)])
+        p0 = np.array([xs[a], 0.0, ground.height_of_plane(k, xs[a])])
+        p1 = np.array([xs[b], 0.0, ground.height_of_plane(k, xs[b])])
+        centers.append(0.5 * (p0 + p1) - 0.5 * thick * normal)
+        halves.append([0.5 * np.linalg.norm(p1 - p0), half_width, 0.5 * thick])
+        # Rotation about +y by -s turns +x into `along`.
+        quats.append(_xyzw(np.array([np.cos(-s / 2), 0.0, np.sin(-s / 2), 0.0])))
+        lift = 0.002 * normal
+        for m in np.arange(np.ceil(xs[a] * 2) / 2, xs[b] + 1e-9, 0.5):
+            pm = np.array([m, 0.0, ground.height_of_plane(k, m)])
+            strips.append([pm - side + lift, pm + side + lift])
     rec.log(
         path,
         rr.Boxes3D(
-            half_sizes=[[0.5 * (hi - lo), half_width, 0.5 * thick]],
-            centers=[mid],
-            quaternions=[_xyzw(q)],
+            half_sizes=halves,
+            centers=centers,
+            quaternions=quats,
             colors=[_GROUND],
             fill_mode="solid",
-        ),
+        ),  # fmt: skip
         static=True,
     )
-    marks = np.arange(np.ceil(lo * 2) / 2, hi + 1e-9, 0.5)
-    lift = 0.002 * normal
-    side = np.array([0.0, half_width, 0.0])
-    strips = [[m * along - side + lift, m * along + side + lift] for m in marks]
     rec.log(
         f"{path}/grid",
         rr.LineStrips3D(strips, colors=[(90, 110, 80)], radii=0.003),
@@ -377,15 +392,16 @@ def write_replay(
     path: str | Path,
     model,
     traj: BipedTrajectory,
-    slope_deg: float = 0.0,
+    ground: float | Ground = 0.0,
     name: str = "champion",
     info: str | None = None,
 ) -> Path:
-    """One biped's episode as a standalone ``.rrd`` with its layout."""
+    """One biped's episode as a standalone ``.rrd`` with its layout, over ``ground``
+    (``log_ground``)."""
     com = np.asarray(traj.com)
     bp = replay_blueprint(name, model.body_name[0], com[0], info=bool(info))
     with open_rrd(path, bp) as rec:
-        log_ground(rec, slope_deg, ground_range(com))
+        log_ground(rec, ground, ground_range(com))
         log_biped(rec, model, traj, name)
         if info:
             rec.log(f"info/{name}", rr.TextDocument(info, media_type="text/markdown"), static=True)

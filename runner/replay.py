@@ -27,6 +27,7 @@ import taichi as ti
 
 from runner import saved
 from runner.schema_modulation import coef_label
+from runner.schema_sensors import MAX_SENSORS
 
 REPLAYS = "replays"
 
@@ -38,7 +39,8 @@ class ReplayError(Exception):
 @dataclasses.dataclass(frozen=True)
 class Champion:
     """One saved champion: its run's key (``<strategy>_<replicate:03d>``), the
-    recorded fitness (m) and its decoded parameters."""
+    recorded fitness (m) and its decoded parameters (with ``[sensors]``: its sensor
+    weights [n, MAX_SENSORS] and coef gain; None and 0 in open loop)."""
 
     key: str
     strategy: str
@@ -48,11 +50,14 @@ class Champion:
     weight: np.ndarray
     tau: np.ndarray
     bias0: np.ndarray
+    sensor_weight: np.ndarray | None = None
+    coef_gain: float = 0.0
 
 
 def _champion(key: str, arrays: dict) -> Champion:
     strategy, _, replicate = key.rpartition("_")
     f = np.asarray(arrays["generation_fitness"], dtype=np.float64)
+    sensor_weight = arrays.get("final_sensor_weight")
     return Champion(
         key=key,
         strategy=strategy,
@@ -62,6 +67,8 @@ def _champion(key: str, arrays: dict) -> Champion:
         weight=np.asarray(arrays["final_weight"]),
         tau=np.asarray(arrays["final_tau"]),
         bias0=np.asarray(arrays["final_bias0"]),
+        sensor_weight=None if sensor_weight is None else np.asarray(sensor_weight)[0],
+        coef_gain=float(np.ravel(arrays.get("final_coef_gain", [0.0]))[0]),
     )
 
 
@@ -111,11 +118,14 @@ def _args(cfg, champ: Champion, evaluator) -> tuple:
     ``cfg`` (its rule, coef schedule and bias clip)."""
     evaluator.configure(cfg)
     adapt = np.array([int(champ.strategy == "adaptive")])
+    sensor_weight = None if champ.sensor_weight is None else champ.sensor_weight[None]
     return (
         champ.weight[None] if champ.weight.ndim == 2 else champ.weight,
         champ.tau.reshape(1, -1),
         champ.bias0.reshape(1, -1),
         adapt,
+        sensor_weight,
+        np.array([champ.coef_gain]),
     )
 
 
@@ -258,7 +268,7 @@ def gait_of(cfg, champ: Champion, evaluator, ended: int | None = None, traj=None
         traj,
         evaluator.model,
         dt=cfg.physics.dt,
-        slope_deg=cfg.physics.slope_deg,
+        slope_deg=cfg.physics.ground_profile.slope_at(0.0),
         in_band_whole=ended == END_TIME,
     )
     out["ended"] = END_NAMES[ended]
@@ -293,6 +303,9 @@ def champion_toml(cfg, champ: Champion, gait: dict | None = None, header: str = 
         "tau": [float(x) for x in np.ravel(champ.tau)],
         "bias0": [float(x) for x in np.ravel(champ.bias0)],
     }
+    if champ.sensor_weight is not None:
+        values["sensor_weight"] = [[float(x) for x in row] for row in champ.sensor_weight]
+        values["coef_gain"] = float(champ.coef_gain)
     for k, v in values.items():
         lines.append(f"{k} = {_toml_value(v)}")
     if gait:
@@ -325,6 +338,12 @@ def load_champion_file(path: str | Path, sets=()) -> tuple:
             weight=np.asarray(table["weight"], dtype=np.float64),
             tau=np.asarray(table["tau"], dtype=np.float64),
             bias0=np.asarray(table["bias0"], dtype=np.float64),
+            sensor_weight=(
+                np.asarray(table["sensor_weight"], dtype=np.float64)
+                if "sensor_weight" in table
+                else None
+            ),
+            coef_gain=float(table.get("coef_gain", 0.0)),
         )
     except KeyError as e:
         raise _config.ConfigError([f"{path}: {CHAMPION_TABLE}.{e.args[0]}: missing"]) from None
@@ -339,6 +358,11 @@ def load_champion_file(path: str | Path, sets=()) -> tuple:
         raise _config.ConfigError(
             [f"{path}: {CHAMPION_TABLE}: weight, tau and bias0 must fit ctrnn.n_neurons = {n}"]
         )
+    if champ.sensor_weight is not None and champ.sensor_weight.shape != (n, MAX_SENSORS):
+        raise _config.ConfigError(
+            [f"{path}: {CHAMPION_TABLE}.sensor_weight: must be {n} x {MAX_SENSORS} (neurons x "
+             "runner.schema_sensors.SENSORS)"]
+        )  # fmt: skip
     return cfg, champ, dict(table.get("gait", {}))
 
 
@@ -426,7 +450,7 @@ def replay(
         f"{cfg.physics.slope_deg:g} deg, {cfg.fitness.episode:g} s, "
         f"coef {coef_label(cfg.ctrnn.coef)}\n"
     )
-    recording.write_replay(rrd, evaluator.model, traj, cfg.physics.slope_deg, name, info=text)
+    recording.write_replay(rrd, evaluator.model, traj, cfg.physics.ground_profile, name, info=text)
     trajectory.save(RunDir(rrd.parent), f"{rrd.stem}.npz", evaluator.model, traj, **info)
     RunDir(gait_path.parent).write_json(gait_path.name, {"champion": champ.key, **gait})
     info.update(

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Literal
 
 from physics import api as _physics_api
+from physics.ground import Ground
 from runner import config as _config
 from runner import config_sweep
 from runner.config import meta
@@ -25,6 +26,7 @@ from runner.experiments import EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEE
 from runner.schema_modulation import CoefSchedule, Modulation, as_schedule, speeds_per_knot
 from runner.schema_networks import NTU as _NTU
 from runner.schema_networks import Census, CensusSetting, Fig1, Fig2  # noqa: F401 (re-exported)
+from runner.schema_sensors import Feedback, Sensors
 
 MAX_EPISODE_STEPS = 2**30  # physics steps; warm-up and launch bounds add to it in int32
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
@@ -161,6 +163,22 @@ class Physics:
     slope_deg: float = field(
         default=0.0, metadata=meta(doc="ground slope, rising along +x", unit="deg", ge=0, lt=45)
     )
+    ground: Literal["plane", "transition"] = field(
+        default="plane",
+        metadata=meta(
+            doc="plane: one plane of slope_deg under everything; transition: flat ground up to "
+            "transition_x, then slope_deg uphill (the bipeds start on the flat part)"
+        ),
+    )
+    transition_x: float = field(
+        default=2.0,
+        metadata=meta(
+            doc="ground = transition: where the slope begins (the biped starts at x = 0; its "
+            "soles reach 0.3 m at most)",
+            unit="m",
+            ge=0.5,
+        ),
+    )
     mass_scale: float = field(
         default=1.0, metadata=meta(doc="factor on every mass and inertia (massX2, massX5)", gt=0)
     )
@@ -226,6 +244,13 @@ class Physics:
     def n_joints(self) -> int:
         """Actuated joints of the biped: one CTRNN neuron each (Sect. 6, Fig. 4)."""
         return {"simple": 6, "complete": 9, "chain": self.chain_links}[self.biped]
+
+    @property
+    def ground_profile(self) -> Ground:
+        """The ground as ``physics.ground.Ground``."""
+        if self.ground == "transition":
+            return Ground.transition(self.slope_deg, self.transition_x)
+        return Ground.plane(self.slope_deg)
 
 
 @dataclass(frozen=True)
@@ -444,6 +469,12 @@ class Config:
     modulation: Modulation = field(
         default_factory=Modulation, metadata=meta(doc="run-time gait modulation study")
     )
+    sensors: Sensors = field(
+        default_factory=Sensors, metadata=meta(doc="body sensors into the networks (closed loop)")
+    )
+    feedback: Feedback = field(
+        default_factory=Feedback, metadata=meta(doc="closed-loop vs open-loop study")
+    )
     sweep: tuple[tuple[str, tuple], ...] = field(
         default=(),
         init=False,
@@ -528,6 +559,12 @@ class Config:
         mismatch = speeds_per_knot(self.fitness.target_speed, self.ctrnn.schedule, "ctrnn.coef")
         if mismatch:
             errors.append(("fitness.target_speed", mismatch))
+        has_feet = self.physics.biped != "chain"
+        for key, message in self.sensors.check_network(self.ctrnn.n_neurons, has_feet):
+            errors.append((f"sensors.{key}", message))
+        if self.experiment.kind == "feedback":
+            for key, message in self.feedback.controller_errors(self.sensors):
+                errors.append((f"feedback.{key}", message))
         if self.experiment.kind in EVOLUTION_KINDS and self.ctrnn.n_neurons != (
             self.physics.n_joints
         ):

@@ -83,12 +83,13 @@ def points(cfg, rundir: RunDir) -> list[Point]:
 
 
 def run(
-    cfg, rundir: RunDir, progress, run_point: Callable[[Point, Any], dict]
+    cfg, rundir: RunDir, progress, run_point: Callable[[Point, Any], dict], all_points=None
 ) -> list[tuple[Point, dict]]:
     """Run ``run_point(point, progress) -> results`` for every point not done yet;
-    returns (point, results) for all, in sweep order."""
+    returns (point, results) for all, in sweep order. ``all_points``: points built by
+    the experiment (labelled, in ``points/``) instead of ``cfg``'s sweep."""
     done = []
-    all_points = points(cfg, rundir)
+    all_points = points(cfg, rundir) if all_points is None else all_points
     for p in all_points:
         if not p.label:
             done.append((p, run_point(p, progress)))
@@ -110,11 +111,13 @@ def run(
     return done
 
 
-def merge_generations(cfg, rundir: RunDir, done: list[tuple[Point, dict]]) -> None:
-    """The top ``generations.csv`` of a sweep (see the module docstring)."""
-    if not cfg.sweep:
-        return
-    names = label_names(cfg)
+def merge_generations(cfg, rundir: RunDir, done: list[tuple[Point, dict]], names=None) -> None:
+    """The top ``generations.csv`` of a sweep (see the module docstring); ``names``: the
+    column of each of the points' value keys (default: the swept keys' label names)."""
+    if names is None:
+        if not cfg.sweep:
+            return
+        names = label_names(cfg)
     rows, offset = [], 0
     for p, _ in done:
         table = saved.rows(p.rundir.path / GENERATIONS_CSV)

@@ -35,16 +35,21 @@ EXPERIMENTS: dict[str, str | Experiment] = {
     "paper_evolution": "runner.experiments.paper:run",
     "walkers_screen": "runner.experiments.screen:run",
     "modulation": "runner.experiments.modulation:run",
+    "feedback": "runner.experiments.feedback:run",
 }
 
 # Kinds that take a sweep (a list of values where one is expected; runner.config_sweep):
 # they run every point (runner.sweep). The others run one configuration.
 SWEEP_KINDS: tuple[str, ...] = ("paper_evolution", "walkers_screen")
 # Kinds that evolve controllers for a body: one CTRNN neuron per actuated joint.
-EVOLUTION_KINDS: tuple[str, ...] = ("table2_strategies", "paper_evolution", "walkers_screen")
+EVOLUTION_KINDS: tuple[str, ...] = (
+    "table2_strategies", "paper_evolution", "walkers_screen", "feedback",
+)  # fmt: skip
 # The config tables each kind reads (besides [experiment]); a file's other tables have no
 # effect on it, and loading says so (runner.schema.table_warnings).
-EVOLUTION_TABLES = ("ctrnn", "census", "physics", "evolution", "fitness", "coupling", "analysis")
+EVOLUTION_TABLES = (
+    "ctrnn", "census", "physics", "evolution", "fitness", "coupling", "analysis", "sensors",
+)  # fmt: skip
 TABLES: dict[str, tuple[str, ...]] = {
     "fig1_initial_conditions": ("ctrnn", "fig1"),
     "fig2_noise": ("ctrnn", "fig1", "fig2"),
@@ -53,6 +58,7 @@ TABLES: dict[str, tuple[str, ...]] = {
     "paper_evolution": EVOLUTION_TABLES,
     "walkers_screen": EVOLUTION_TABLES,
     "modulation": ("modulation",),  # the champions bring their own configs
+    "feedback": EVOLUTION_TABLES + ("feedback",),
 }
 # Kinds that run episodes of a body (where a coef schedule acts).
 EPISODE_KINDS: tuple[str, ...] = EVOLUTION_KINDS + ("modulation",)

@@ -198,7 +198,7 @@ def _record(rundir, name, schedule, model, traj, cfg, row) -> None:
         f"# {name} under coef {row['label']}\n\ngait: {row['gait_class']}, "
         f"{row['distance_m']:.2f} m in {row['duration_s']:.2f} s"
     )
-    recording.write_replay(rrd, model, traj, cfg.physics.slope_deg, name, info=text)
+    recording.write_replay(rrd, model, traj, cfg.physics.ground_profile, name, info=text)
 
 
 def _summary(constants: list[dict], schedules: list[dict]) -> dict:

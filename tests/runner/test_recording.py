@@ -42,7 +42,7 @@ def simple():
 def replay(simple, tmp_path_factory):
     traj = synthetic_walk(simple, n_steps=120)
     path = tmp_path_factory.mktemp("replay") / "replay.rrd"
-    recording.write_replay(path, simple, traj, slope_deg=8.6, info="# champion\nfitness 1.0")
+    recording.write_replay(path, simple, traj, ground=8.6, info="# champion\nfitness 1.0")
     return traj, path, read_rrd(path)
 
 
