@@ -70,7 +70,11 @@ def controller_points(cfg, rundir) -> list[sweep.Point]:
     """One sweep point per controller: the config it evolves under, in ``points/``."""
     out = []
     for i, name in enumerate(cfg.feedback.controllers):
-        c_cfg = dataclasses.replace(cfg, sensors=controller_sensors(name, cfg.sensors))
+        c_cfg = dataclasses.replace(
+            cfg,
+            sensors=controller_sensors(name, cfg.sensors),
+            feedback=dataclasses.replace(cfg.feedback, controllers=(name,)),
+        )  # a point's config is its own controller's: cpg replay POINT loads it
         if cfg.feedback.train == TRANSITION:
             c_cfg = condition_config(c_cfg, TRANSITION)
         label = f"controller={name}"

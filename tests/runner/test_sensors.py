@@ -229,6 +229,9 @@ def test_feedback_experiment_writes_its_tables_and_replays(write, capsys):
     assert Path("runs/fb/figures/feedback_distance.png").is_file()
     for controller in res["controllers"]:
         assert Path(f"runs/fb/replays/{controller}__transition.rrd").is_file()
+    for controller in res["controllers"]:  # a point's config loads again (cpg replay POINT)
+        point = Path(f"runs/fb/points/controller={controller}")
+        assert replay.replay_config(point).feedback.controllers == (controller,)
     flat = {r["controller"]: r for r in res["champions"] if r["condition"] == "flat"}
     assert flat["open_loop"]["coef_gain"] == 0.0 and flat["surface"]["coef_gain"] != 0.0
 
