@@ -17,12 +17,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from physics import api as _physics_api
-from physics.ground import Ground
 from runner import config as _config
 from runner import config_sweep
 from runner.config import meta
 from runner.experiments import EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS, TABLES
+from runner.schema_body import Physics
 from runner.schema_modulation import CoefSchedule, Modulation, as_schedule, speeds_per_knot
 from runner.schema_networks import NTU as _NTU
 from runner.schema_networks import Census, CensusSetting, Fig1, Fig2  # noqa: F401 (re-exported)
@@ -147,110 +146,6 @@ class CTRNN:
     @property
     def tau_max(self) -> float:
         return self.tau_range[1]
-
-
-@dataclass(frozen=True)
-class Physics:
-    """The body and the world (Sect. 5, Table 1); passed to ``physics.model.build_model``."""
-
-    biped: Literal["simple", "complete", "chain"] = field(
-        default="simple",
-        metadata=meta(
-            doc="body model: simple (6 joints), complete (9), chain (chain_links hinged "
-            "links on a welded anchor: a toy that compiles fast, for tests only)"
-        ),
-    )
-    slope_deg: float = field(
-        default=0.0, metadata=meta(doc="ground slope, rising along +x", unit="deg", ge=0, lt=45)
-    )
-    ground: Literal["plane", "transition"] = field(
-        default="plane",
-        metadata=meta(
-            doc="plane: one plane of slope_deg under everything; transition: flat ground up to "
-            "transition_x, then slope_deg uphill (the bipeds start on the flat part)"
-        ),
-    )
-    transition_x: float = field(
-        default=2.0,
-        metadata=meta(
-            doc="ground = transition: where the slope begins (the biped starts at x = 0; its "
-            "soles reach 0.3 m at most)",
-            unit="m",
-            ge=0.5,
-        ),
-    )
-    mass_scale: float = field(
-        default=1.0, metadata=meta(doc="factor on every mass and inertia (massX2, massX5)", gt=0)
-    )
-    density: float = field(
-        default=1000.0, metadata=meta(doc="body density (mass proportional to volume)", gt=0)
-    )
-    friction: float = field(
-        default=1e6, metadata=meta(doc="ground friction coefficient (paper: maximum)", ge=0)
-    )
-    motor_max_torque: float = field(
-        default=50.0, metadata=meta(doc="torque bound of every joint motor", unit="N m", gt=0)
-    )
-    foot_arc_deg: float = field(
-        default=6.0, metadata=meta(doc="angle between consecutive sole arcs", unit="deg", ge=0)
-    )
-    foot_segment_length: float = field(
-        default=0.005,
-        metadata=meta(
-            doc="length along the foot of each of the 6 sole arcs (Table 1: 0.005, a 3 cm sole)",
-            unit="m",
-            gt=0,
-            le=0.1,
-        ),
-    )
-    dt: float = field(default=0.01, metadata=meta(doc="physics time step", unit="s", gt=0))
-    armature: float = field(
-        default=_physics_api.DEFAULT_ARMATURE,
-        metadata=meta(
-            doc="rotor inertia added to every actuated hinge (MuJoCo's armature; ODE has none)",
-            unit="kg m^2",
-            ge=0,
-        ),
-    )
-    erp: float = field(
-        default=_physics_api.DEFAULT_BETA,
-        metadata=meta(
-            doc="fraction of a contact's penetration (or a limit's overshoot) removed per step "
-            "(Baumgarte; ODE's ERP)",
-            gt=0,
-            le=1,
-        ),
-    )
-    cfm: float = field(
-        default=_physics_api.DEFAULT_CFM,
-        metadata=meta(
-            doc="constraint force mixing added to every constraint row's effective mass "
-            "(softer contacts, limits and motors as it grows; ODE's CFM, relative here)",
-            ge=0,
-            le=1,
-        ),
-    )
-    iterations: int = field(
-        default=20, metadata=meta(doc="projected Gauss-Seidel sweeps per step", ge=1)
-    )
-    max_contacts: int = field(
-        default=64, metadata=meta(doc="contact points per biped before an overflow error", ge=1)
-    )
-    chain_links: int = field(
-        default=2, metadata=meta(doc="links of the test-only chain model", ge=1, le=12)
-    )
-
-    @property
-    def n_joints(self) -> int:
-        """Actuated joints of the biped: one CTRNN neuron each (Sect. 6, Fig. 4)."""
-        return {"simple": 6, "complete": 9, "chain": self.chain_links}[self.biped]
-
-    @property
-    def ground_profile(self) -> Ground:
-        """The ground as ``physics.ground.Ground``."""
-        if self.ground == "transition":
-            return Ground.transition(self.slope_deg, self.transition_x)
-        return Ground.plane(self.slope_deg)
 
 
 @dataclass(frozen=True)
