@@ -124,7 +124,7 @@ def test_cross_section_check_on_defaults(write):
         (
             "zzz = 3\n",
             "walk.toml:1: zzz: unknown key (valid: experiment, ctrnn, fig1, fig2, census, "
-            "physics, evolution, fitness, coupling, analysis, modulation)",
+            "physics, evolution, fitness, coupling, analysis, modulation, sensors, feedback)",
         ),
         ("seed = 1\n", "walk.toml:1: seed: unknown key (did you mean 'experiment.seed'?)"),
         ("dt = 1\n", "walk.toml:1: dt: unknown key (did you mean 'ctrnn.dt'?)"),
@@ -140,7 +140,7 @@ def test_experiment_section_errors(write):
     assert errors(path) == [
         "walk.toml:2: experiment.kind: unknown kind 'fig9' "
         "(valid: fig1_initial_conditions, fig2_noise, oscillation_census, "
-        "table2_strategies, paper_evolution, walkers_screen, modulation)",
+        "table2_strategies, paper_evolution, walkers_screen, modulation, feedback)",
         "walk.toml:4: experiment.seed: must be >= 0, got -1",
     ]
     assert errors(write("")) == ["walk.toml: experiment.kind: missing required key"]
