@@ -244,7 +244,7 @@ class Evolution:
         weight, tau, bias0, sensor_weight, coef_gain = (
             np.concatenate([d[k] for d in decoded]) for k in range(5)
         )
-        adapt = np.repeat([int(r.strategy == "adaptive") for r in self.runs], pop)
+        adapt = np.repeat([int(genome.get_strategy(r.strategy).adapts) for r in self.runs], pop)
         t0 = time.monotonic()
         result = self.evaluator.evaluate(weight, tau, bias0, adapt, sensor_weight, coef_gain)
         eval_s = time.monotonic() - t0

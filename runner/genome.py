@@ -36,25 +36,38 @@ import ctrnn
 
 @dataclass(frozen=True)
 class Strategy:
-    """One genome strategy of Table 2."""
+    """One genome strategy of Table 2: everything that differs between strategies is
+    here (``bias``: how a genome's biases are made, ``adapts``: whether they adapt at
+    run time, Eq. 4), so no caller compares strategy names."""
 
     name: str
     ctrnn_variant: str  # "plain" | "center_crossing" | "adaptive" (ctrnn.VARIANTS)
-    encodes_bias: bool
     description: str
+    bias: str  # "encoded" (genes) | "center_crossing" (Eq. 2) | "random_initial" (see decode)
+
+    @property
+    def adapts(self) -> bool:
+        """Whether the network's biases adapt during an episode (Eq. 4)."""
+        return self.ctrnn_variant == "adaptive"
 
     def n_genes(self, n_neurons: int) -> int:
         """Genome length: n^2 weights, n biases (random only), n time constants."""
-        return n_neurons * n_neurons + (n_neurons if self.encodes_bias else 0) + n_neurons
+        return n_neurons * n_neurons + (n_neurons if self.bias == "encoded" else 0) + n_neurons
 
 
 STRATEGIES: dict[str, Strategy] = {
-    "random": Strategy("random", "plain", True, "weights, biases, time constants encoded"),
+    "random": Strategy("random", "plain", "weights, biases, time constants encoded", "encoded"),
     "center_crossing": Strategy(
-        "center_crossing", "center_crossing", False, "weights, time constants; biases Eq. 2"
+        "center_crossing",
+        "center_crossing",
+        "weights, time constants; biases Eq. 2",
+        "center_crossing",
     ),
     "adaptive": Strategy(
-        "adaptive", "adaptive", False, "weights, time constants; random biases adapted (Eq. 4)"
+        "adaptive",
+        "adaptive",
+        "weights, time constants; random biases adapted (Eq. 4)",
+        "random_initial",
     ),
 }
 
@@ -139,9 +152,9 @@ def decode(
         )
     weight = _scale(genomes[:, : n * n], -weight_range, weight_range).reshape(n_ind, n, n)
     tau = _scale(genomes[:, -n:], tau_range[0], tau_range[1])
-    if strategy.name == "random":
+    if strategy.bias == "encoded":
         bias = _scale(genomes[:, n * n : n * n + n], -bias_range, bias_range)
-    elif strategy.name == "center_crossing":
+    elif strategy.bias == "center_crossing":
         bias = ctrnn.center_crossing_bias(weight)
     else:
         bias = adaptive_initial_bias(genomes, run_seed, n, bias_range)

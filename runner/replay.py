@@ -117,7 +117,9 @@ def _args(cfg, champ: Champion, evaluator) -> tuple:
     """The champion as ``Evaluator.evaluate`` / ``start`` arguments, ``evaluator`` set to
     ``cfg`` (its rule, coef schedule and bias clip)."""
     evaluator.configure(cfg)
-    adapt = np.array([int(champ.strategy == "adaptive")])
+    from runner import genome
+
+    adapt = np.array([int(genome.get_strategy(champ.strategy).adapts)])
     sensor_weight = None if champ.sensor_weight is None else champ.sensor_weight[None]
     return (
         champ.weight[None] if champ.weight.ndim == 2 else champ.weight,

@@ -21,6 +21,7 @@ from runner import config as _config
 from runner import config_sweep
 from runner.config import meta
 from runner.experiments import EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS, TABLES
+from runner.genome import STRATEGIES
 from runner.schema_body import Physics
 from runner.schema_modulation import CoefSchedule, Modulation, as_schedule, speeds_per_knot
 from runner.schema_networks import NTU as _NTU
@@ -156,7 +157,7 @@ class Evolution:
         default=("random", "center_crossing", "adaptive"),
         metadata=meta(
             doc="genome strategies compared (Sect. 7.1)",
-            choices=("random", "center_crossing", "adaptive"),
+            choices=tuple(STRATEGIES),
         ),
     )
     runs: int = field(default=50, metadata=meta(doc="independent GA runs per strategy", ge=1))
