@@ -43,7 +43,13 @@ HISTORY_COLUMNS = (
     "ended_time",
     "ended_low",
     "ended_high",
+    "failed_nan",
+    "failed_velocity",
+    "failed_position",
+    "failed_contacts",
 )
+# Physics error codes (physics.api.ERROR_NAMES) counted in the failed_* columns, in order.
+FAILED_ERRNO = (1, 2, 3, 4)
 _STRATEGY_CODE = {"random": 1, "center_crossing": 2, "adaptive": 3}
 OSCILLATION_WINDOW = 400  # network steps at the end of the episode checked for activity
 
@@ -207,7 +213,9 @@ class Evolution:
                     f"{path}: written under another config than {self.rundir.path}/config.toml"
                 )
             self.generation = self.saved_generation = int(data["generation"])
-            self.history = np.array(data["history"])
+            history = np.array(data["history"])
+            # A checkpoint from before the failed_* columns: those counts are unknown (NaN).
+            self.history[..., : history.shape[-1]] = history
             for r in self.runs:
                 self.states[r.index] = ga.GAState.from_arrays(data, f"r{r.index}_")
                 self.champions[r.index] = np.array(data[f"r{r.index}_champions"])
@@ -220,7 +228,8 @@ class Evolution:
                 row = {"strategy": r.strategy, "run": r.replicate, "seed": r.seed, "generation": g}
                 for c, name in enumerate(HISTORY_COLUMNS):
                     value = self.history[r.index, g, c]
-                    row[name] = int(value) if name.startswith(("failed", "ended")) else value
+                    count = name.startswith(("failed", "ended"))
+                    row[name] = ("" if np.isnan(value) else int(value)) if count else value
                 rows.append(row)
         return rows
 
@@ -266,6 +275,7 @@ class Evolution:
                 (ended == END_TIME).sum(),
                 (ended == END_LOW).sum(),
                 (ended == END_HIGH).sum(),
+                *((result["errno"][sl] == code).sum() for code in FAILED_ERRNO),
             )
             state = self.states[r.index]
             self.champions[r.index][g] = state.genomes[order[0]]

@@ -23,7 +23,15 @@ import pytest
 
 from runner import genome
 from runner.episode import END_ERROR, END_HIGH, END_LOW, END_TIME, Evaluator
-from runner.evolution import CHECKPOINT, CheckpointMismatch, Evolution, expand_runs, score
+from runner.evolution import (
+    CHECKPOINT,
+    FAILED_ERRNO,
+    HISTORY_COLUMNS,
+    CheckpointMismatch,
+    Evolution,
+    expand_runs,
+    score,
+)
 from runner.experiments import table2
 from runner.progress import Progress
 from runner.rundir import RunDir
@@ -380,3 +388,42 @@ def test_another_physics_table_of_the_same_body_needs_no_new_evaluator(toy):
     base = _evaluate(ev, nets, np.arange(12))
     assert not np.array_equal(base["distance"], reused["distance"])
     assert not ev.accepts(_with(cfg, physics={"chain_links": 3}))
+
+
+class _FailingEvaluator:
+    """Every fifth biped ends ok, the others with physics error code (slot % 5)."""
+
+    n_steps = 30
+
+    def configure(self, cfg) -> None:
+        pass
+
+    def evaluate(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None):
+        b = len(weight)
+        errno = np.arange(b) % 5
+        return {
+            "distance": np.linspace(0.1, 1.0, b),
+            "ended": np.where(errno > 0, END_ERROR, END_TIME),
+            "steps": np.full(b, self.n_steps),
+            "errno": errno,
+            "segment_distance": np.zeros((b, 16)),
+        }
+
+
+def test_failed_evaluations_are_counted_per_error_code(toy, tmp_path):
+    cfg, _ = toy
+    evo = Evolution(cfg, RunDir.create(tmp_path / "f"), Progress(quiet=True), _FailingEvaluator())
+    evo.step()
+    evo.save()
+    pop = cfg.evolution.population
+    cols = {name: k for k, name in enumerate(HISTORY_COLUMNS)}
+    for r in evo.runs:
+        errno = np.arange(r.index * pop, (r.index + 1) * pop) % 5
+        row = evo.history[r.index, 0]
+        for code, name in zip(
+            FAILED_ERRNO, ("nan", "velocity", "position", "contacts"), strict=True
+        ):
+            assert row[cols[f"failed_{name}"]] == (errno == code).sum(), (r.name, name)
+        assert row[cols["failed"]] == (errno > 0).sum()
+    header = (tmp_path / "f/generations.csv").read_text().splitlines()[0]
+    assert "failed_velocity" in header and "failed_contacts" in header
