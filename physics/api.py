@@ -19,7 +19,7 @@ from physics.contacts import contact_candidates
 from physics.dynamics import func_mass_matrix
 from physics.ground import MAX_PLANES, Ground
 from physics.kinematics import F, func_body_twists, func_forward_kinematics
-from physics.model import BipedModel, quat_to_mat
+from physics.model import BUILD_DEFAULTS, BipedModel, quat_to_mat
 from physics.solver import func_step
 
 FRICTION_MAX = 1e6  # "maximum friction" (ODE's dInfinity): no slipping at any load
@@ -29,7 +29,7 @@ DEFAULT_SLOP = 5e-4  # m (and rad for limits): penetration left uncorrected, aga
 DEFAULT_CFM = 1e-9  # row regularisation (keeps redundant contact rows well posed)
 DEFAULT_MAX_CONTACTS = 64
 GRAVITY = -9.81  # m/s^2 along the world z (Sect. 5)
-DEFAULT_ARMATURE = 0.01  # kg m^2 per actuated hinge (physics.model.build_model)
+DEFAULT_ARMATURE = BUILD_DEFAULTS["joint_armature"]  # kg m^2 per actuated hinge
 ERROR_NAMES = {
     0: "ok",
     1: "NaN in the state",

@@ -29,6 +29,7 @@ left shoulder, right shoulder and the neck.
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -449,7 +450,7 @@ def build_model(
     arm_radius: float = 0.05,
     ninth_joint: str = "neck",
     motor_max_torque: float = 50.0,
-    joint_armature: float = 0.01,  # physics.api.DEFAULT_ARMATURE
+    joint_armature: float = 0.01,
     foot_arc_deg: float = 6.0,
     foot_segment_length: float = FOOT_BOX[0],
     leg_spacing: float = 0.2,
@@ -567,3 +568,12 @@ def build_model(
             parent = link
         return bld.build(kind, 0, params)
     raise ValueError(f"unknown model kind {kind!r}; valid: {', '.join(KINDS)}")
+
+
+# The keyword defaults of build_model, the one place they are written: the run config's
+# [physics] table (runner.schema_body) takes its defaults from here.
+BUILD_DEFAULTS = {
+    name: p.default
+    for name, p in inspect.signature(build_model).parameters.items()
+    if p.default is not inspect.Parameter.empty
+}

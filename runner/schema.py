@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from ctrnn.settings import Settings as _CTRNNSettings
 from runner import config as _config
 from runner import config_sweep
 from runner.config import meta
@@ -28,6 +29,7 @@ from runner.schema_networks import NTU as _NTU
 from runner.schema_networks import Census, CensusSetting, Fig1, Fig2  # noqa: F401 (re-exported)
 from runner.schema_sensors import Feedback, Sensors
 
+_CTRNN_DEFAULTS = _CTRNNSettings()  # ctrnn owns the defaults of dt and coef
 MAX_EPISODE_STEPS = 2**30  # physics steps; warm-up and launch bounds add to it in int32
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
@@ -92,7 +94,7 @@ class CTRNN:
             le=16,
         ),
     )
-    dt: float = field(default=0.1, metadata=meta(doc="Euler step", unit=_NTU, gt=0))
+    dt: float = field(default=_CTRNN_DEFAULTS.dt, metadata=meta(doc="Euler step", unit=_NTU, gt=0))
     weight_range: float = field(
         default=16.0, metadata=meta(doc="weights drawn/decoded in +-weight_range", gt=0)
     )
@@ -108,7 +110,7 @@ class CTRNN:
         metadata=meta(doc="adaptive bias rule: literal (Eq. 4 as printed) or relax"),
     )
     coef: float | CoefSchedule = field(
-        default=0.01,
+        default=_CTRNN_DEFAULTS.coef,
         metadata=meta(
             doc="bias adaptation rate (Eq. 4), applied per Euler step; or a schedule over "
             "episode time, {times = [0, 4], values = [0.3, 0.6]} (runner/schema_modulation.py)",

@@ -8,6 +8,7 @@ from typing import Literal
 
 from physics import api as _physics_api
 from physics.ground import Ground
+from physics.model import BUILD_DEFAULTS as _M
 from runner.config import meta
 
 
@@ -42,22 +43,27 @@ class Physics:
         ),
     )
     mass_scale: float = field(
-        default=1.0, metadata=meta(doc="factor on every mass and inertia (massX2, massX5)", gt=0)
+        default=_M["mass_scale"],
+        metadata=meta(doc="factor on every mass and inertia (massX2, massX5)", gt=0),
     )
     density: float = field(
-        default=1000.0, metadata=meta(doc="body density (mass proportional to volume)", gt=0)
+        default=_M["density"],
+        metadata=meta(doc="body density (mass proportional to volume)", gt=0),
     )
     friction: float = field(
-        default=1e6, metadata=meta(doc="ground friction coefficient (paper: maximum)", ge=0)
+        default=_physics_api.FRICTION_MAX,
+        metadata=meta(doc="ground friction coefficient (paper: maximum)", ge=0),
     )
     motor_max_torque: float = field(
-        default=50.0, metadata=meta(doc="torque bound of every joint motor", unit="N m", gt=0)
+        default=_M["motor_max_torque"],
+        metadata=meta(doc="torque bound of every joint motor", unit="N m", gt=0),
     )
     foot_arc_deg: float = field(
-        default=6.0, metadata=meta(doc="angle between consecutive sole arcs", unit="deg", ge=0)
+        default=_M["foot_arc_deg"],
+        metadata=meta(doc="angle between consecutive sole arcs", unit="deg", ge=0),
     )
     foot_segment_length: float = field(
-        default=0.005,
+        default=_M["foot_segment_length"],
         metadata=meta(
             doc="length along the foot of each of the 6 sole arcs (Table 1: 0.005, a 3 cm sole)",
             unit="m",
@@ -93,13 +99,16 @@ class Physics:
         ),
     )
     iterations: int = field(
-        default=20, metadata=meta(doc="projected Gauss-Seidel sweeps per step", ge=1)
+        default=_physics_api.DEFAULT_ITERATIONS,
+        metadata=meta(doc="projected Gauss-Seidel sweeps per step", ge=1),
     )
     max_contacts: int = field(
-        default=64, metadata=meta(doc="contact points per biped before an overflow error", ge=1)
+        default=_physics_api.DEFAULT_MAX_CONTACTS,
+        metadata=meta(doc="contact points per biped before an overflow error", ge=1),
     )
     chain_links: int = field(
-        default=2, metadata=meta(doc="links of the test-only chain model", ge=1, le=12)
+        default=_M["chain_links"],
+        metadata=meta(doc="links of the test-only chain model", ge=1, le=12),
     )
 
     @property
