@@ -11,6 +11,7 @@ replay, view, figures, report, bench) the same way.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from collections.abc import Callable, Sequence
@@ -18,8 +19,8 @@ from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
+from runner import cluster_cli, cost, report, resume
 from runner import commands_see as see
-from runner import cost, report, resume
 from runner.execute import EXIT_FAILED, EXIT_OK, EXIT_USAGE, execute, load_or_report, print_error
 from runner.experiments import EXPERIMENTS, resolve
 from runner.rundir import (
@@ -117,6 +118,7 @@ def _args_run(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="reuse a non-empty run directory, deleting its contents first",
     )
+    cluster_cli.add_argument(p)
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
 
 
@@ -141,13 +143,19 @@ def cmd_run(args: argparse.Namespace) -> int:
         print_error(f"cpg: experiment {kind!r} is not available: {type(e).__name__}: {e}")
         return EXIT_FAILED
     out = Path(args.out) if args.out else default_path(cfg.experiment.name)
-    try:
-        rundir = RunDir.create(out, force=args.force)
-    except (RunDirError, OSError) as e:
-        print_error(f"cpg: {e}")
-        return EXIT_USAGE
-    overrides = set_data(args.set or [])
-    return execute(cfg, rundir, experiment, args.argv, quiet=args.quiet, overrides=overrides)
+    with contextlib.ExitStack() as stack:  # the scheduler ([execution]) is open throughout
+        cfg = cluster_cli.open_or_report(
+            stack, cfg, args.scheduler, args.file, args.set, args.quiet
+        )
+        if cfg is None:
+            return EXIT_USAGE
+        try:
+            rundir = RunDir.create(out, force=args.force)
+        except (RunDirError, OSError) as e:
+            print_error(f"cpg: {e}")
+            return EXIT_USAGE
+        overrides = set_data(args.set or [])
+        return execute(cfg, rundir, experiment, args.argv, quiet=args.quiet, overrides=overrides)
 
 
 # ---------------------------------------------------------------------------

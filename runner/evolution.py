@@ -30,6 +30,7 @@ from runner import ga, genome
 from runner.episode import END_ERROR, END_HIGH, END_LOW, END_TIME, Evaluator
 from runner.experiments import networks
 from runner.schema import dump_config, same_config
+from runner.schema_execution import without_execution
 
 CHECKPOINT = "checkpoint.npz"
 GENERATIONS_CSV = "generations.csv"
@@ -142,28 +143,39 @@ def oscillating(cfg, strategy: str, weight, tau, bias0, n_steps: int) -> np.ndar
 
 
 class Evolution:
-    """All runs of an experiment, advanced generation by generation.
+    """All runs of an experiment (or some of them), advanced generation by generation.
 
     Args:
         cfg: the validated config; rundir: ``runner.rundir.RunDir``; progress:
             ``runner.progress.Progress``; evaluator: an ``Evaluator`` to reuse (tests share
-            one, since every new capacity compiles the kernel again).
+            one, since every new capacity compiles the kernel again); runs: some of
+            ``expand_runs(cfg)`` (default all), e.g. the one run of a Dask task
+            (``runner.evolution_runs``). Arrays are in the order of ``runs``; checkpoint
+            keys keep each run's ``RunSpec.index``.
     """
 
-    def __init__(self, cfg, rundir, progress, evaluator: Evaluator | None = None):
+    def __init__(
+        self,
+        cfg,
+        rundir,
+        progress,
+        evaluator: Evaluator | None = None,
+        runs: list[RunSpec] | None = None,
+    ):
         self.cfg = cfg
         self.rundir = rundir
         self.progress = progress
         evo = cfg.evolution
-        self.runs = expand_runs(cfg)
+        self.runs = expand_runs(cfg) if runs is None else list(runs)
         self.n_neurons = cfg.ctrnn.n_neurons
-        self.evaluator = evaluator or Evaluator(cfg, evo.batch_bipeds)
-        self.evaluator.configure(cfg)  # episode, coupling and fitness settings of this config
+        self._evaluator = evaluator
+        if evaluator is not None:
+            evaluator.configure(cfg)  # episode, coupling and fitness settings of this config
         self.ga_params = {
             s: ga.GAParams.from_config(evo, genome.get_strategy(s).n_genes(self.n_neurons))
             for s in evo.strategies
         }
-        self.config_text = dump_config(cfg)
+        self.config_text = dump_config(without_execution(cfg))  # where it ran is no record
         g, n_runs = evo.generations, len(self.runs)
         self.history = np.full((n_runs, g, len(HISTORY_COLUMNS)), np.nan)
         self.champions = [
@@ -174,6 +186,13 @@ class Evolution:
         self.saved_generation = 0
         self.generation_s: list[dict] = []  # timings of this process's generations
 
+    @property
+    def evaluator(self) -> Evaluator:
+        """The episode evaluator, built on first use (assembling saved runs needs none)."""
+        if self._evaluator is None:
+            self._evaluator = Evaluator(self.cfg, self.cfg.evolution.batch_bipeds)
+        return self._evaluator
+
     # -- state on disk ------------------------------------------------------------------
 
     def checkpoint_arrays(self) -> dict[str, np.ndarray]:
@@ -182,9 +201,9 @@ class Evolution:
             "generation": np.array(self.generation, dtype=np.int64),
             "history": self.history,
         }
-        for r, state in zip(self.runs, self.states, strict=True):
+        for i, (r, state) in enumerate(zip(self.runs, self.states, strict=True)):
             arrays.update(state.to_arrays(f"r{r.index}_"))
-            arrays[f"r{r.index}_champions"] = self.champions[r.index]
+            arrays[f"r{r.index}_champions"] = self.champions[i]
         return arrays
 
     def save(self) -> None:
@@ -206,18 +225,18 @@ class Evolution:
                 )
             self.generation = self.saved_generation = int(data["generation"])
             self.history = np.array(data["history"])
-            for r in self.runs:
-                self.states[r.index] = ga.GAState.from_arrays(data, f"r{r.index}_")
-                self.champions[r.index] = np.array(data[f"r{r.index}_champions"])
+            for i, r in enumerate(self.runs):
+                self.states[i] = ga.GAState.from_arrays(data, f"r{r.index}_")
+                self.champions[i] = np.array(data[f"r{r.index}_champions"])
         return True
 
     def history_rows(self) -> list[dict]:
         rows = []
-        for r in self.runs:
+        for i, r in enumerate(self.runs):
             for g in range(self.generation):
                 row = {"strategy": r.strategy, "run": r.replicate, "seed": r.seed, "generation": g}
                 for c, name in enumerate(HISTORY_COLUMNS):
-                    value = self.history[r.index, g, c]
+                    value = self.history[i, g, c]
                     row[name] = int(value) if name.startswith(("failed", "ended")) else value
                 rows.append(row)
         return rows
@@ -247,12 +266,12 @@ class Evolution:
         n_net_steps = cfg.fitness.warmup_steps + self.evaluator.n_steps
         g = self.generation
         told = []
-        for r in self.runs:
-            sl = slice(r.index * pop, (r.index + 1) * pop)
+        for i, r in enumerate(self.runs):
+            sl = slice(i * pop, (i + 1) * pop)
             f, ended = fitness[sl], result["ended"][sl]
             osc = oscillating(cfg, r.strategy, *(d[sl] for d in (weight, tau, bias0)), n_net_steps)
             order = ga.rank(f)
-            self.history[r.index, g] = (
+            self.history[i, g] = (
                 f[order[0]],
                 f.mean(),
                 f.std(),
@@ -262,8 +281,8 @@ class Evolution:
                 (ended == END_LOW).sum(),
                 (ended == END_HIGH).sum(),
             )
-            state = self.states[r.index]
-            self.champions[r.index][g] = state.genomes[order[0]]
+            state = self.states[i]
+            self.champions[i][g] = state.genomes[order[0]]
             told.append(ga.tell(state, f, self.ga_params[r.strategy]))
         self.states = told
         self.generation += 1
@@ -280,6 +299,9 @@ class Evolution:
         """Run (or continue) every generation, checkpointing after each."""
         evo = self.cfg.evolution
         resumed = self.load()
+        if self.generation >= evo.generations:  # done earlier (or on Dask workers)
+            self.write_champions()
+            return
         if resumed:
             self.progress.log(f"resuming at generation {self.generation} of {evo.generations}")
         n_runs = len(self.runs)
@@ -324,9 +346,9 @@ class Evolution:
         """``champions.npz``: per run the final best and every generation's best, as genomes
         and decoded parameters (weight, tau, bias0)."""
         arrays = {}
-        for r in self.runs:
-            gens = self.champions[r.index]
-            f = self.history[r.index, :, 0]
+        for i, r in enumerate(self.runs):
+            gens = self.champions[i]
+            f = self.history[i, :, 0]
             final = gens[int(np.nanargmax(f))][None]
             key = f"{r.strategy}_{r.replicate:03d}"
             for what, genes in (("final", final), ("generation", gens)):

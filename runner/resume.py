@@ -13,12 +13,19 @@ manifest's ``previous_manifests`` when the resumed attempt ends).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
 
+from runner import cluster_cli
 from runner.rundir import CONFIG, MANIFEST, RESULTS, RunDir
 
 CHECKPOINT = "checkpoint.npz"  # keep equal to runner.evolution.CHECKPOINT
+# Where checkpoints are: a point's (the top unswept, points/<label>/ swept), or its runs'
+# when they ran on Dask (runs/<name>/, runner.evolution_runs).
+CHECKPOINTS = [
+    f"{point}{run}{CHECKPOINT}" for point in ("", "points/*/") for run in ("", "runs/*/")
+]
 PREVIOUS = "previous_manifests.json"  # the manifests of the interrupted attempts, oldest first
 
 
@@ -30,10 +37,16 @@ def _args_resume(p: argparse.ArgumentParser) -> None:
         help="also a complete run: keep its evolution (the final checkpoint), measure its "
         "champions again (gaits, rhythm) and rewrite its results, tables and figures",
     )
+    cluster_cli.add_argument(p)
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
 
 
 def cmd_resume(args: argparse.Namespace) -> int:
+    with contextlib.ExitStack() as stack:  # the scheduler ([execution]) is open throughout
+        return _resume(args, stack)
+
+
+def _resume(args: argparse.Namespace, stack: contextlib.ExitStack) -> int:
     from runner import execute as run
     from runner.experiments import resolve
 
@@ -41,9 +54,8 @@ def cmd_resume(args: argparse.Namespace) -> int:
     if not (path / CONFIG).is_file():
         run.print_error(f"cpg: {path}: no {CONFIG}; not a run directory")
         return run.EXIT_USAGE
-    # A sweep checkpoints each point in points/<label>/ (runner.sweep). A run killed
-    # before its first checkpoint has none: it starts again from generation 0.
-    fresh = not (path / CHECKPOINT).is_file() and not any(path.glob(f"points/*/{CHECKPOINT}"))
+    # A run killed before its first checkpoint has none: it starts again from generation 0.
+    fresh = not any(any(path.glob(p)) for p in CHECKPOINTS)
     previous = []
     if (path / PREVIOUS).is_file():
         previous = json.loads((path / PREVIOUS).read_text(encoding="utf-8"))
@@ -57,6 +69,9 @@ def cmd_resume(args: argparse.Namespace) -> int:
         old.pop("previous_manifests", None)
         previous.append(old)
     cfg = run.load_or_report(str(path / CONFIG), [])
+    if cfg is None:
+        return run.EXIT_USAGE
+    cfg = cluster_cli.open_or_report(stack, cfg, args.scheduler, str(path / CONFIG), (), args.quiet)
     if cfg is None:
         return run.EXIT_USAGE
     try:

@@ -22,6 +22,7 @@ from runner import config as _config
 from runner import config_sweep
 from runner.config import meta
 from runner.experiments import EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS, TABLES
+from runner.schema_execution import Execution
 from runner.schema_modulation import CoefSchedule, Modulation, as_schedule, speeds_per_knot
 from runner.schema_networks import NTU as _NTU
 from runner.schema_networks import Census, CensusSetting, Fig1, Fig2  # noqa: F401 (re-exported)
@@ -444,6 +445,9 @@ class Config:
     modulation: Modulation = field(
         default_factory=Modulation, metadata=meta(doc="run-time gait modulation study")
     )
+    execution: Execution = field(  # where, never what: configs compare equal either way
+        default_factory=Execution, compare=False, metadata=meta(doc="where runs are computed")
+    )
     sweep: tuple[tuple[str, tuple], ...] = field(
         default=(),
         init=False,
@@ -475,7 +479,7 @@ class Config:
         errors = [
             (k, "cannot be swept")
             for k in swept
-            if k.startswith("experiment.") and k != "experiment.seed"
+            if k.startswith(("experiment.", "execution.")) and k != "experiment.seed"
         ]
         zipped: set[str] = set()
         for i, group in enumerate(self.experiment.sweep_zip):

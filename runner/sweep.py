@@ -82,6 +82,13 @@ def points(cfg, rundir: RunDir) -> list[Point]:
     return out
 
 
+def todo(cfg, rundir: RunDir) -> list[Point]:
+    """The points ``run`` will run (not done yet: no ``results.json``)."""
+    return [
+        p for p in points(cfg, rundir) if not p.label or not (p.rundir.path / RESULTS).is_file()
+    ]
+
+
 def run(
     cfg, rundir: RunDir, progress, run_point: Callable[[Point, Any], dict]
 ) -> list[tuple[Point, dict]]:

@@ -44,7 +44,9 @@ SWEEP_KINDS: tuple[str, ...] = ("paper_evolution", "walkers_screen")
 EVOLUTION_KINDS: tuple[str, ...] = ("table2_strategies", "paper_evolution", "walkers_screen")
 # The config tables each kind reads (besides [experiment]); a file's other tables have no
 # effect on it, and loading says so (runner.schema.table_warnings).
+# [execution] says where the GA runs are computed (runner/cluster.py).
 EVOLUTION_TABLES = ("ctrnn", "census", "physics", "evolution", "fitness", "coupling", "analysis")
+EVOLUTION_TABLES += ("execution",)
 TABLES: dict[str, tuple[str, ...]] = {
     "fig1_initial_conditions": ("ctrnn", "fig1"),
     "fig2_noise": ("ctrnn", "fig1", "fig2"),

@@ -34,6 +34,7 @@ import numpy as np
 import ctrnn
 from runner import (
     analysis,
+    cluster,
     figures,
     figures_evolution,
     gait,
@@ -58,6 +59,8 @@ def run(cfg, rundir, progress) -> dict:
     def run_point(point, progress) -> dict:
         return evolve_and_measure(point, rundir, progress, names)
 
+    # The runs of every unfinished point on Dask first ([execution]; runner.cluster).
+    cluster.evolve(rundir, [(p.cfg, p.rundir) for p in sweep.todo(cfg, rundir)], progress)
     done = sweep.run(cfg, rundir, progress, run_point)
     sweep.merge_generations(cfg, rundir, done)
     return summarise(cfg, rundir, done, progress)

@@ -20,7 +20,7 @@ import itertools
 
 import numpy as np
 
-from runner import figures_evolution, saved, stats
+from runner import cluster, figures_evolution, saved, stats
 from runner.evolution import HISTORY_COLUMNS, Evolution
 from runner.schema_modulation import coef_label
 
@@ -152,7 +152,12 @@ def fig5_data(evolution: Evolution) -> dict[str, np.ndarray]:
 
 
 def run(cfg, rundir, progress) -> dict:
-    evolution = Evolution(cfg, rundir, progress)
+    from runner import replay
+
+    cluster.evolve(rundir, [(cfg, rundir)], progress)  # the runs on Dask ([execution])
+    # The process's evaluator (runner.replay, as paper_evolution's): loading the episode
+    # kernel (seconds, even from the offline cache) is paid once per process.
+    evolution = Evolution(cfg, rundir, progress, evaluator=replay.make_evaluator(cfg))
     evolution.run()
     return report(rundir, evolution, progress)
 
