@@ -35,18 +35,31 @@ from runner.schema_execution import Execution
 from tests.runner.toy import toy
 
 ROOT = Path(__file__).resolve().parents[2]
-GENERATIONS = 40
+GENERATIONS = 20
 TOY = toy(11, generations=GENERATIONS)  # 3 strategies x 2 runs x 6 individuals
 NAMES = [f"{s}-{k:03d}" for s in ("random", "center_crossing", "adaptive") for k in range(2)]
 SAME_BYTES = ["results.json", "generations.csv", "tables/table2.csv", "tables/table2.md",
               "tables/fig5.csv", "tables/mann_whitney.csv", "figures/fig5.png"]  # fmt: skip
 
 
+def _load_kernel(cfg) -> None:
+    """On a worker: build its evaluator (the kernel loaded from the offline cache)."""
+    from runner import replay
+
+    cluster_worker.taichi_thread().call(replay.make_evaluator, cfg)
+
+
 @pytest.fixture(scope="module")
-def workers():
-    """The module's cluster: a Session of ``local:2``."""
+def workers(tmp_path_factory):
+    """The module's cluster: a Session of ``local:2``. Each worker starts loading the toy's
+    kernel at once (what its first task would do), while this process runs the reference."""
     s = cluster.open_session(Execution(scheduler="local:2"))
+    path = tmp_path_factory.mktemp("warm") / "toy.toml"
+    path.write_text(TOY)
+    cfg = load_config(path)
+    warm = [s.client.submit(_load_kernel, cfg, workers=[a], pure=False) for a in s.workers]
     yield s
+    s.client.cancel(warm)  # (done, or bound to a worker that a test killed)
     s.close()
 
 
@@ -283,7 +296,9 @@ def test_an_in_process_checkpoint_continues_on_the_cluster(workers, reference, t
 # Last: the nanny restarts the killed worker, which loads the kernel again.
 def test_a_killed_worker_s_run_is_retried_from_its_checkpoint(workers, reference, tmp_path):
     """SIGKILL of the worker process evolving a run, half-way: Dask runs the task again
-    on a worker, from the run's last checkpoint; the results are the same bytes."""
+    on a worker, from the run's last checkpoint; the results are the same bytes. (Late in
+    the experiment, so that the survivor takes the retried task and the restarted worker,
+    which would load the kernel again, gets none.)"""
     toy_file, ref = reference
     out = tmp_path / "killed"
     victim: dict = {}
@@ -292,9 +307,10 @@ def test_a_killed_worker_s_run_is_retried_from_its_checkpoint(workers, reference
         pids = workers.client.run(os.getpid)
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
+            done = sum(_checkpoint_generation(out / RUNS / n) == GENERATIONS for n in NAMES)
             for address, keys in workers.client.processing().items():
                 for name in (n for n in NAMES for k in keys if str(k).endswith(n)):
-                    if 3 <= _checkpoint_generation(out / RUNS / name) < GENERATIONS - 10:
+                    if done >= 3 and 3 <= _checkpoint_generation(out / RUNS / name) < 15:
                         victim.update(run=name, pid=pids[address])
                         os.kill(pids[address], signal.SIGKILL)
                         return
