@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
-from runner import cluster_cli, cost, report, resume
+from runner import cluster_cli, cluster_slurm, cost, report, resume
 from runner import commands_see as see
 from runner.execute import EXIT_FAILED, EXIT_OK, EXIT_USAGE, execute, load_or_report, print_error
 from runner.experiments import EXPERIMENTS, resolve
@@ -243,6 +243,15 @@ COMMANDS: tuple[Command, ...] = (
         "cpg replay FILE.toml re-simulates it anywhere.",
         see._args_champion,
         see.cmd_champion,
+    ),
+    Command(
+        "cluster-script",
+        "print the SLURM job script of a cluster file (dask-jobqueue)",
+        "Print the job script that dask-jobqueue would submit (sbatch) for one job of "
+        "FILE's [slurm] table: worker processes of one thread with --preload "
+        "runner.cluster_worker and the shared Taichi cache. Needs no SLURM (docs/cluster.md).",
+        cluster_slurm._args_cluster_script,
+        cluster_slurm.cmd_cluster_script,
     ),
     Command(
         "report",

@@ -43,10 +43,16 @@ SAME_BYTES = ["results.json", "generations.csv", "tables/table2.csv", "tables/ta
 
 
 def _load_kernel(cfg) -> None:
-    """On a worker: build its evaluator (the kernel loaded from the offline cache)."""
+    """On a worker: one episode of its evaluator (the kernel loaded from the offline cache
+    at its first launch)."""
     from runner import replay
 
-    cluster_worker.taichi_thread().call(replay.make_evaluator, cfg)
+    def one_episode():
+        n = cfg.ctrnn.n_neurons
+        ev = replay.make_evaluator(cfg)
+        ev.evaluate(np.zeros((1, n, n)), np.ones((1, n)), np.zeros((1, n)), np.zeros(1, int))
+
+    cluster_worker.taichi_thread().call(one_episode)
 
 
 @pytest.fixture(scope="module")
@@ -291,6 +297,53 @@ def test_an_in_process_checkpoint_continues_on_the_cluster(workers, reference, t
     assert cli.main(["resume", str(rd.path), "-q", "--scheduler", workers.scheduler]) == 0
     _assert_same_results(rd.path, ref)
     assert {t["resumed_from"] for t in _tasks(rd.path)} == {3}
+
+
+def test_a_sweep_s_points_and_runs_go_out_together(workers, tmp_path):
+    """A coef sweep (paper_evolution): every point's runs are tasks; the points' and the
+    top directory's results, tables and CSVs are the in-process bytes."""
+    from tests.runner.test_paper_experiments import recipe
+
+    argv = ["run", str(ROOT / "experiments" / "fig9_coef_activation.toml"),
+            *recipe("fig9_coef_activation", "toy"), "--set", "analysis.replay_frames=false",
+            "-q"]  # fmt: skip
+    assert cli.main([*argv, "--out", str(tmp_path / "here")]) == 0
+    assert cli.main([*argv, "--out", str(tmp_path / "dask"), "--scheduler", workers.scheduler]) == 0
+    names = ["results.json", "generations.csv", "tables/points.csv", "tables/champions.csv",
+             "tables/points.md"]  # fmt: skip
+    for label in ("coef=0.005", "coef=0.01", "coef=0.1"):
+        names += [f"points/{label}/{n}" for n in ("results.json", "generations.csv")]
+    for name in names:
+        assert (tmp_path / "dask" / name).read_bytes() == (tmp_path / "here" / name).read_bytes()
+    tasks = _tasks(tmp_path / "dask")
+    assert len(tasks) == 3 * 2 and len({t["point"] for t in tasks}) == 3
+
+
+SLURM = ROOT / "experiments" / "cluster" / "slurm_example.toml"
+
+
+def test_cluster_script_prints_the_job_script(tmp_path, capsys):
+    assert cli.main(["cluster-script", str(SLURM), "--scheduler", "tcp://10.1.2.3:8786"]) == 0
+    script = capsys.readouterr().out
+    assert script.startswith("#!/usr/bin/env bash\n")
+    for part in ("#SBATCH --cpus-per-task=32", "#SBATCH -t 08:00:00", "#SBATCH --exclusive",
+                 "export TI_OFFLINE_CACHE_FILE_PATH=/shared/cpg-biped/taichi-cache",
+                 "/shared/cpg-biped/.venv/bin/python -m distributed.cli.dask_worker "
+                 "tcp://10.1.2.3:8786", "--nthreads 1", "--nworkers 32",
+                 "--preload runner.cluster_worker"):  # fmt: skip
+        assert part in script, part
+    assert cli.main(["cluster-script", str(SLURM), "-o", str(tmp_path / "job.sh")]) == 0
+    assert (tmp_path / "job.sh").read_text() == script.replace("tcp://10.1.2.3", "tcp://SCHEDULER")
+
+
+def test_cluster_script_without_dask_jobqueue_is_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "dask_jobqueue", None)  # import fails, as uninstalled
+    assert cli.main(["cluster-script", str(SLURM), "-o", str(tmp_path / "job.sh")]) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        "cpg: cluster-script: dask-jobqueue is not installed (the optional extra: "
+        "pip install -e '.[cluster]')"
+    ]
+    assert not (tmp_path / "job.sh").exists()
 
 
 # Last: the nanny restarts the killed worker, which loads the kernel again.
