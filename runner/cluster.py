@@ -65,9 +65,21 @@ class Session:
     dashboard: str | None
     workers: dict = field(default_factory=dict)  # address -> describe() of the worker
 
+    nthreads: dict = field(default_factory=dict)  # address -> threads of the worker
+
     def line(self) -> str:
-        where = f"dask: scheduler {self.scheduler}, {len(self.workers)} workers"
-        return where + (f", dashboard {self.dashboard}" if self.dashboard else ", no dashboard")
+        n = len(self.workers)
+        where = (
+            f"dask: scheduler {self.scheduler}, {n} workers"
+            if n
+            else (f"dask: scheduler {self.scheduler}, no workers yet (the runs wait for them)")
+        )
+        where += f", dashboard {self.dashboard}" if self.dashboard else ", no dashboard"
+        many = sorted(a for a, t in self.nthreads.items() if t > 1)
+        if many:  # a process runs one task at a time (its one Taichi thread)
+            where += (f"; {len(many)} workers have more than one thread, each runs one run at "
+                      "a time (start workers with --nthreads 1 and more processes)")  # fmt: skip
+        return where
 
     def close(self) -> None:
         with contextlib.suppress(Exception):
@@ -120,12 +132,15 @@ def open_session(execution) -> Session:
         except (OSError, TimeoutError) as e:
             raise ClusterError(
                 "scheduler",
-                f"cannot reach {arg} within {execution.connect_timeout:g} s "
-                f"(is a Dask scheduler running there?): {str(e).splitlines()[0]}",
+                f"cannot reach {arg} within {execution.connect_timeout:g} s (is a Dask "
+                f"scheduler running there? --scheduler local runs here): "
+                f"{str(e).splitlines()[0]}",
             ) from None
     s = Session(client, cluster, client.scheduler.address, None)
     try:
         s.workers = _check_workers(client)
+        info = client.scheduler_info(n_workers=-1)["workers"]
+        s.nthreads = {a: w.get("nthreads", 1) for a, w in info.items()}
         s.dashboard = _dashboard(client, cluster, execution.dashboard)
         from runner.cluster_worker import TaichiWorker
 
@@ -179,10 +194,10 @@ def _check_workers(client) -> dict:
     import cloudpickle
 
     from runner import cluster_probe
-    from runner.cluster_worker import describe
+    from runner.cluster_worker import describe, other_versions, versions
 
     cloudpickle.register_pickle_by_value(cluster_probe)
-    ours = describe()
+    ours = versions(describe())
     answers = client.run(cluster_probe.probe, on_error="return")
     for address, got in sorted(answers.items()):
         if isinstance(got, BaseException):
@@ -193,14 +208,9 @@ def _check_workers(client) -> dict:
                 f"worker {address} cannot import the cpg-biped package (install it there: "
                 f"pip install -e .): {got['error']}",
             )
-        differ = [f"{k} {got[k]} (here {ours[k]})" for k in ("code", "numpy", "taichi", "python")
-                  if got[k] != ours[k]]  # fmt: skip
+        differ = other_versions(versions(got), ours)
         if differ:
-            raise ClusterError(
-                "scheduler",
-                f"worker {address} runs other code than this client: {', '.join(differ)}; "
-                "results would not be bit-identical (install this checkout there)",
-            )
+            raise ClusterError("scheduler", f"worker {address} {differ}")
     return answers
 
 
@@ -312,8 +322,9 @@ def _interrupted(progress, top) -> None:
 
 def _evolve_on(s: Session, top, work: list[_Work], progress) -> list[dict]:
     """Every run as a Dask task; returns the tasks' records in run order."""
-    from runner.cluster_worker import run_task
+    from runner.cluster_worker import describe, run_task, versions
 
+    ours = versions(describe())
     top_path = Path(top.path).resolve()
     attempt = uuid.uuid4().hex
     attempt_file = top_path / ATTEMPT
@@ -325,7 +336,7 @@ def _evolve_on(s: Session, top, work: list[_Work], progress) -> list[dict]:
     for i, w in enumerate(work):
         key = f"cpg-{attempt[:8]}-{i:05d}-{w.spec.name}"
         future = s.client.submit(run_task, w.cfg, str(w.point), w.spec, str(attempt_file),
-                                 attempt, topic, key=key, pure=False)  # fmt: skip
+                                 attempt, topic, ours, key=key, pure=False)  # fmt: skip
         futures[future] = i
     tally = _Tally(work)
     records: list[dict | None] = [None] * len(work)

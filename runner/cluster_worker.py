@@ -105,18 +105,46 @@ def code_fingerprint() -> str:
     return digest.hexdigest()[:12]
 
 
+_VERSIONS = ("code", "numpy", "taichi", "python")
+
+
 def describe() -> dict:
     """The versions that decide a run's bits, and this process's id."""
     import numpy
     import taichi
 
     return {
-        "code": code_fingerprint(),
+        "code": _fingerprint(),
         "numpy": numpy.__version__,
         "taichi": taichi.__version__,
         "python": f"{sys.version_info.major}.{sys.version_info.minor}",
         "pid": os.getpid(),
     }
+
+
+def versions(described: dict) -> dict:
+    """The part of ``describe()`` that must be equal on the client and every worker."""
+    return {k: described[k] for k in _VERSIONS}
+
+
+def other_versions(got: dict, ours: dict) -> str:
+    """Why ``got`` (a worker's ``versions``) would not give ``ours``'s bits; "" if equal."""
+    differ = [f"{k} {got[k]} (here {ours[k]})" for k in _VERSIONS if got[k] != ours[k]]
+    if not differ:
+        return ""
+    return (
+        f"runs other code than this client: {', '.join(differ)}; results would not be "
+        "bit-identical (install this checkout there)"
+    )
+
+
+_fingerprints: list[str] = []
+
+
+def _fingerprint() -> str:
+    if not _fingerprints:
+        _fingerprints.append(code_fingerprint())
+    return _fingerprints[0]
 
 
 def peak_rss_mb() -> float:
@@ -131,15 +159,21 @@ def _attempt(path: Path) -> str:
         return ""
 
 
-def run_task(cfg, point: str, spec, attempt_file: str, attempt: str, topic: str) -> dict:
+def run_task(
+    cfg, point: str, spec, attempt_file: str, attempt: str, topic: str, expected: dict
+) -> dict:
     """Evolve one run in ``point/runs/<name>/`` for attempt ``attempt``; progress events
     go to the client on ``topic``. Returns ``evolution_runs.evolve_run``'s record plus
-    where and when it ran."""
+    where and when it ran. RuntimeError on a worker whose ``versions`` differ from the
+    client's ``expected`` (one that joined after the client checked the others)."""
     from distributed import get_worker
 
     from runner import evolution_runs
 
     worker = get_worker()
+    differ = other_versions(versions(describe()), expected)
+    if differ:
+        raise RuntimeError(f"worker {worker.address} {differ}")
     attempt_path = Path(attempt_file)
     queued = time.time()
     thread = taichi_thread()

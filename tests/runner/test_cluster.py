@@ -209,7 +209,7 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(
         f"--scheduler: execution.scheduler: cannot reach {address} within 1 s "
-        "(is a Dask scheduler running there?)"
+        "(is a Dask scheduler running there? --scheduler local runs here): "
     ), err
 
 
@@ -317,6 +317,28 @@ def test_a_sweep_s_points_and_runs_go_out_together(workers, tmp_path):
         assert (tmp_path / "dask" / name).read_bytes() == (tmp_path / "here" / name).read_bytes()
     tasks = _tasks(tmp_path / "dask")
     assert len(tasks) == 3 * 2 and len({t["point"] for t in tasks}) == 3
+
+
+def test_the_dashboard_is_on_loopback_and_printed(tmp_path, capsys, monkeypatch):
+    """``execution.dashboard``: refused without bokeh (one line, exit 2); with it, served
+    on 127.0.0.1 and its address printed. (bokeh is not a dependency: the scheduler then
+    serves its page that asks for bokeh, at the same address.)"""
+    (tmp_path / "toy.toml").write_text(TOY)
+    args = ["--scheduler", "local:1", "--set", "execution.dashboard=true"]
+    monkeypatch.setattr(cluster, "_has_bokeh", lambda: False)
+    assert _run(tmp_path / "toy.toml", tmp_path / "out", *args) == 2
+    assert not (tmp_path / "out").exists()
+    assert capsys.readouterr().err.splitlines() == [
+        "--set: execution.dashboard: needs bokeh (pip install bokeh), or set it false"
+    ]
+    monkeypatch.setattr(cluster, "_has_bokeh", lambda: True)
+    with cluster.session(Execution(scheduler="local:1", dashboard=True)) as s:
+        assert s.dashboard.startswith("http://127.0.0.1:") and s.dashboard.endswith("/status")
+        port = int(s.dashboard.split(":")[2].split("/")[0])
+        listening = {(c.laddr.ip, c.laddr.port) for c in psutil.Process().net_connections("inet")
+                     if c.status == psutil.CONN_LISTEN}  # fmt: skip
+        assert ("127.0.0.1", port) in listening
+    assert f"dashboard {s.dashboard}" in capsys.readouterr().out
 
 
 SLURM = ROOT / "experiments" / "cluster" / "slurm_example.toml"
