@@ -274,12 +274,18 @@ class _Tally:
             self.running.add(name)
             return 0
         self.best = max(self.best, msg["best"])
-        before, self.generations[name] = self.generations[name], msg["generation"]
-        return max(msg["generation"] - before, 0)
+        before = self.generations[name]
+        self.generations[name] = max(before, msg["generation"])
+        return self.generations[name] - before
 
-    def finish(self, w: _Work) -> None:
+    def finish(self, w: _Work) -> int:
+        """A run is done (its last events may still be on their way); returns the
+        generations this adds."""
+        name = (str(w.point), w.spec.name)
         self.finished += 1
-        self.running.discard((str(w.point), w.spec.name))
+        self.running.discard(name)
+        before, self.generations[name] = self.generations[name], w.cfg.evolution.generations
+        return max(w.cfg.evolution.generations - before, 0)
 
     def fields(self) -> dict:
         best = {} if self.best == float("-inf") else {"best": self.best}
@@ -309,8 +315,7 @@ def _evolve_here(top, work: list[_Work], progress) -> None:
             except KeyboardInterrupt:
                 _interrupted(progress, top)
                 raise
-            tally.finish(w)
-            task.set(**tally.fields())
+            task.advance(tally.finish(w), **tally.fields())
 
 
 def _interrupted(progress, top) -> None:
@@ -352,7 +357,7 @@ def _evolve_on(s: Session, top, work: list[_Work], progress) -> list[dict]:
                 for f in [f for f in pending if f.done()]:
                     i = pending.pop(f)
                     records[i] = f.result()  # a failed run raises its error here
-                    tally.finish(work[i])
+                    added += tally.finish(work[i])
                 task.advance(added, **tally.fields())
                 if pending:
                     time.sleep(_POLL_S)

@@ -56,10 +56,17 @@ def open_or_report(
     """``cfg`` with ``--scheduler`` applied and its scheduler opened on ``stack``; None after
     printing the one-line error (the caller exits with status 2, nothing written)."""
     from runner.execute import print_error
+    from runner.experiments import EVOLUTION_KINDS
 
     try:
         if flag:
             cfg = with_scheduler(cfg, flag)
+        kind = cfg.experiment.kind
+        if cfg.execution.distributed and kind not in EVOLUTION_KINDS:
+            where = _where("scheduler", flag, file, overrides)
+            print_error(f"{where}: warning: {KEY} has no effect on experiment.kind {kind!r} "
+                        "(it has no GA runs): it runs here")  # fmt: skip
+            return cfg
         stack.enter_context(cluster.session(cfg.execution, quiet=quiet))
     except cluster.ClusterError as e:
         print_error(e.line(_where(e.key, flag, file, overrides)))

@@ -32,6 +32,7 @@ from runner.progress import Progress
 from runner.rundir import RunDir
 from runner.schema import load_config
 from runner.schema_execution import Execution
+from tests.runner.test_evolution import _checkpoint_generation, _cpg
 from tests.runner.toy import toy
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -139,32 +140,12 @@ def test_scheduler_and_workers_listen_on_loopback_only(workers):
     assert workers.scheduler.startswith("tcp://127.0.0.1:")
 
 
-def _checkpoint_generation(path: Path) -> int:
-    try:
-        with np.load(path / CHECKPOINT) as data:
-            return int(data["generation"])
-    except (OSError, KeyError, ValueError, EOFError):
-        return 0
-
-
-def _subprocess(*args, cwd):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.Popen(
-        [sys.executable, "-m", "runner", *args],
-        cwd=cwd,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-    )
-
-
 def test_resume_of_an_interrupted_cluster_run_recomputes_only_unfinished_runs(
     workers, reference, tmp_path
 ):
     toy_file, ref = reference
     out = tmp_path / "cut"
-    proc = _subprocess("run", str(toy_file), "--out", str(out), "--scheduler", workers.scheduler,
+    proc = _cpg("run", str(toy_file), "--out", str(out), "--scheduler", workers.scheduler,
                        cwd=tmp_path)  # fmt: skip
     deadline = time.monotonic() + 120
     while sum(_checkpoint_generation(out / RUNS / n) == GENERATIONS for n in NAMES) < 2:
