@@ -346,6 +346,11 @@ def _evolve_on(s: Session, top, work: list[_Work], progress) -> list[dict]:
     tally = _Tally(work)
     records: list[dict | None] = [None] * len(work)
     try:
+        # What follows the evolution here (the champions' replays) needs the kernel: load
+        # it while the workers evolve, not after them.
+        with progress.phase("loading the episode kernel here, for the champions"):
+            for cfg in {id(w.cfg): w.cfg for w in work}.values():
+                evolution_runs.load_kernel(cfg)
         with progress.task("evolution on Dask (run x generation)", tally.total) as task:
             task.advance(sum(w.done for w in work))
             pending = dict(futures)

@@ -140,6 +140,17 @@ def evolve_run(
     }
 
 
+def load_kernel(cfg) -> None:
+    """One throwaway episode on this process's evaluator for ``cfg``
+    (``runner.replay.make_evaluator``): Taichi loads (or compiles) the episode kernel at
+    its first launch, seconds even from the offline cache. Nothing is kept but that."""
+    from runner import replay
+
+    n = cfg.ctrnn.n_neurons
+    evaluator = replay.make_evaluator(cfg)
+    evaluator.evaluate(np.zeros((1, n, n)), np.ones((1, n)), np.zeros((1, n)), np.zeros(1, int))
+
+
 def assemble(cfg, point: Path) -> None:
     """The point's ``checkpoint.npz`` and ``generations.csv`` from its finished runs
     (what the batched evolution writes); ValueError naming a run that is not finished."""

@@ -25,7 +25,7 @@ import numpy as np
 import psutil
 import pytest
 
-from runner import cli, cluster, cluster_worker
+from runner import cli, cluster, cluster_worker, evolution_runs
 from runner.evolution import CHECKPOINT, Evolution
 from runner.evolution_runs import RUNS
 from runner.progress import Progress
@@ -44,16 +44,8 @@ SAME_BYTES = ["results.json", "generations.csv", "tables/table2.csv", "tables/ta
 
 
 def _load_kernel(cfg) -> None:
-    """On a worker: one episode of its evaluator (the kernel loaded from the offline cache
-    at its first launch)."""
-    from runner import replay
-
-    def one_episode():
-        n = cfg.ctrnn.n_neurons
-        ev = replay.make_evaluator(cfg)
-        ev.evaluate(np.zeros((1, n, n)), np.ones((1, n)), np.zeros((1, n)), np.zeros(1, int))
-
-    cluster_worker.taichi_thread().call(one_episode)
+    """On a worker: its episode kernel loaded (what its first task would do)."""
+    cluster_worker.taichi_thread().call(evolution_runs.load_kernel, cfg)
 
 
 @pytest.fixture(scope="module")
