@@ -12,10 +12,12 @@ worker processes of one thread each, one GA run per task). Reported:
   evolution, champions' gaits, tables, figures) and of its evolution phase, and the
   speed-ups;
 - the scheduling overhead per task: the mean gap on a worker between the end of one task
-  and the start of its next (Dask's dispatch and the result's trip back), and the
-  cluster's idle share: (N x the Dask phase - the tasks' summed time) / tasks, which
-  also holds the start-up (worker processes, first kernel load) and the tail where a
-  worker has nothing left;
+  and the start of its next (Dask's dispatch and the result's trip back), a task's own
+  setup (evaluator, checkpoint; the first task of a worker also builds the evaluator's
+  fields), and the idle time per task, (N x the span from the first task's start to the
+  last one's end - the tasks' summed time) / tasks (the tail where a worker has nothing
+  left); and the fixed cost of a worker process: its first task's time minus a later
+  task's (the episode kernel loaded at the first launch);
 - each worker's peak resident memory (from the tasks' records), the client's and the
   in-process run's (``wait4``);
 - whether the two runs' ``results.json`` and tables are the same bytes (they must be);
@@ -55,29 +57,35 @@ def manifest(out: Path) -> dict:
     return json.loads((out / "manifest.json").read_text())
 
 
-def task_stats(tasks: list[dict], n_workers: int, dask_phase_s: float) -> dict:
+def task_stats(tasks: list[dict], n_workers: int) -> dict:
     by_worker: dict[str, list[dict]] = {}
     for t in tasks:
         by_worker.setdefault(t["worker"], []).append(t)
-    gaps, first, later = [], [], []
+    gaps, first, later, setup_first, setup_later = [], [], [], [], []
     for ts in by_worker.values():
         ts.sort(key=lambda t: t["start"])
         gaps += [b["start"] - a["end"] for a, b in zip(ts, ts[1:], strict=False)]
         first.append(ts[0]["end"] - ts[0]["start"])
         later += [t["end"] - t["start"] for t in ts[1:]]
+        setup_first.append(ts[0]["setup_s"])
+        setup_later += [t["setup_s"] for t in ts[1:]]
     busy = sum(t["end"] - t["start"] for t in tasks)
+    span = max(t["end"] for t in tasks) - min(t["start"] for t in tasks)
+    nan = float("nan")
     peak = {}
     for t in tasks:  # the worker process's peak so far, reported at the end of each task
         peak[t["pid"]] = max(peak.get(t["pid"], 0.0), t["peak_rss_mb"])
     return {
         "tasks": len(tasks),
         "workers_used": len(by_worker),
-        "gap_mean_s": statistics.mean(gaps) if gaps else float("nan"),
-        "gap_max_s": max(gaps) if gaps else float("nan"),
-        "idle_per_task_s": (n_workers * dask_phase_s - busy) / len(tasks),
+        "span_s": span,
+        "gap_mean_s": statistics.mean(gaps) if gaps else nan,
+        "gap_max_s": max(gaps) if gaps else nan,
+        "idle_per_task_s": (n_workers * span - busy) / len(tasks),
         "task_first_s": statistics.mean(first),
-        "task_later_s": statistics.mean(later) if later else float("nan"),
-        "setup_mean_s": statistics.mean(t["setup_s"] for t in tasks),
+        "task_later_s": statistics.mean(later) if later else nan,
+        "setup_first_s": statistics.mean(setup_first),
+        "setup_later_s": statistics.mean(setup_later) if setup_later else nan,
         "worker_peak_rss_mb": sorted(peak.values()),
     }
 
@@ -102,16 +110,26 @@ def main() -> int:
     load.append(os.getloadavg()[0])
     m_here, m_dask = manifest(here), manifest(dask)
     evo_here = m_here["timings"]["phases_s"]["evolution (run x generation)"]
-    evo_dask = m_dask["timings"]["phases_s"]["evolution on Dask (run x generation)"]
+    phases = m_dask["timings"]["phases_s"]
+    # The client loads its kernel while the workers evolve: both phases are the evolution's.
+    evo_dask = phases["evolution on Dask (run x generation)"] + phases.get(
+        "loading the episode kernel here, for the champions", 0.0
+    )
+    gens = m_here["evolution"]["generations"]
     out = {
         "file": args.file,
         "workers": args.workers,
         "sets": args.set,
-        "in_process": {**r_here, "evolution_s": evo_here},
+        "in_process": {
+            **r_here,
+            "evolution_s": evo_here,
+            "first_generation_s": gens[0]["wall_s"],  # with the kernel's load
+            "later_generations_s": sum(g["wall_s"] for g in gens[1:]),
+        },
         "dask": {**r_dask, "evolution_s": evo_dask},
         "speedup_wall": r_here["wall_s"] / r_dask["wall_s"],
         "speedup_evolution": evo_here / evo_dask,
-        "tasks": task_stats(m_dask["cluster"]["tasks"], args.workers, evo_dask),
+        "tasks": task_stats(m_dask["cluster"]["tasks"], args.workers),
         "same_bytes": {n: (here / n).read_bytes() == (dask / n).read_bytes() for n in SAME},
         "load_1min": load,
         "cpus": os.cpu_count(),
