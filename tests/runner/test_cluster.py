@@ -32,7 +32,7 @@ from runner.progress import Progress
 from runner.rundir import RunDir
 from runner.schema import load_config
 from runner.schema_execution import Execution
-from tests.runner.test_evolution import _checkpoint_generation, _cpg
+from tests.runner.test_evolution import _checkpoint_generation
 from tests.runner.toy import toy
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -133,20 +133,24 @@ def test_scheduler_and_workers_listen_on_loopback_only(workers):
 
 
 def test_resume_of_an_interrupted_cluster_run_recomputes_only_unfinished_runs(
-    workers, reference, tmp_path
+    workers, reference, tmp_path, capsys
 ):
+    """Ctrl-C of the client (SIGINT to this process, which runs it) once 2 runs are done;
+    then ``cpg resume``: only the others are computed, from their checkpoints."""
     toy_file, ref = reference
     out = tmp_path / "cut"
-    proc = _cpg("run", str(toy_file), "--out", str(out), "--scheduler", workers.scheduler,
-                       cwd=tmp_path)  # fmt: skip
-    deadline = time.monotonic() + 120
-    while sum(_checkpoint_generation(out / RUNS / n) == GENERATIONS for n in NAMES) < 2:
-        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
-        time.sleep(0.01)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err.decode()
-    assert f"Resume with: cpg resume {out}" in err.decode()
+
+    def interrupt_after_two_runs():
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if sum(_checkpoint_generation(out / RUNS / n) == GENERATIONS for n in NAMES) >= 2:
+                os.kill(os.getpid(), signal.SIGINT)
+                return
+            time.sleep(0.005)
+
+    threading.Thread(target=interrupt_after_two_runs, daemon=True).start()
+    assert _run(toy_file, out, "-q", "--scheduler", workers.scheduler) == 130
+    assert f"Resume with: cpg resume {out}" in capsys.readouterr().err
     time.sleep(0.5)  # the tasks still running stop at their next generation (ATTEMPT)
     gens = {n: _checkpoint_generation(out / RUNS / n) for n in NAMES}
     finished = {n for n, g in gens.items() if g == GENERATIONS}
