@@ -24,6 +24,7 @@ from runner.config import meta
 from runner.experiments import EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS, TABLES
 from runner.genome import STRATEGIES
 from runner.schema_body import Physics
+from runner.schema_execution import Execution
 from runner.schema_modulation import CoefSchedule, Modulation, as_schedule, speeds_per_knot
 from runner.schema_networks import NTU as _NTU
 from runner.schema_networks import Census, CensusSetting, Fig1, Fig2  # noqa: F401 (re-exported)
@@ -373,6 +374,9 @@ class Config:
     feedback: Feedback = field(
         default_factory=Feedback, metadata=meta(doc="closed-loop vs open-loop study")
     )
+    execution: Execution = field(  # where, never what: configs compare equal either way
+        default_factory=Execution, compare=False, metadata=meta(doc="where runs are computed")
+    )
     sweep: tuple[tuple[str, tuple], ...] = field(
         default=(),
         init=False,
@@ -404,7 +408,7 @@ class Config:
         errors = [
             (k, "cannot be swept")
             for k in swept
-            if k.startswith("experiment.") and k != "experiment.seed"
+            if k.startswith(("experiment.", "execution.")) and k != "experiment.seed"
         ]
         zipped: set[str] = set()
         for i, group in enumerate(self.experiment.sweep_zip):

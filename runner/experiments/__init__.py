@@ -47,8 +47,10 @@ EVOLUTION_KINDS: tuple[str, ...] = (
 )  # fmt: skip
 # The config tables each kind reads (besides [experiment]); a file's other tables have no
 # effect on it, and loading says so (runner.schema.table_warnings).
+# [execution] says where the GA runs are computed (runner/cluster.py).
 EVOLUTION_TABLES = (
     "ctrnn", "census", "physics", "evolution", "fitness", "coupling", "analysis", "sensors",
+    "execution",
 )  # fmt: skip
 TABLES: dict[str, tuple[str, ...]] = {
     "fig1_initial_conditions": ("ctrnn", "fig1"),

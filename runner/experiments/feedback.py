@@ -32,10 +32,10 @@ import dataclasses
 
 import numpy as np
 
-from runner import gait, replay, sweep
+from runner import cluster, gait, replay, sweep
 from runner.episode import END_NAMES, END_TIME
 from runner.evolution import Evolution, expand_runs
-from runner.rundir import RunDir
+from runner.rundir import RESULTS, RunDir
 from runner.schema_sensors import controller_sensors
 from runner.stats import mann_whitney_u
 
@@ -49,6 +49,9 @@ def run(cfg, rundir, progress) -> dict:
     def run_point(point, progress) -> dict:
         return evolve_and_test(point, progress)
 
+    # The runs of every unfinished controller on Dask first ([execution]; runner.cluster).
+    todo = [p for p in points if not (p.rundir.path / RESULTS).is_file()]
+    cluster.evolve(rundir, [(p.cfg, p.rundir) for p in todo], progress)
     done = sweep.run(cfg, rundir, progress, run_point, all_points=points)
     sweep.merge_generations(cfg, rundir, done, names={"controller": "controller"})
     rows = [row for _, res in done for row in res["champions"]]
