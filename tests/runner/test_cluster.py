@@ -207,6 +207,24 @@ def test_a_bad_scheduler_value_names_the_file_and_key(tmp_path, capsys):
     ]
 
 
+def test_execution_is_not_a_sweep_axis_and_a_kind_without_runs_runs_here(
+    tmp_path, capsys, monkeypatch
+):
+    from runner.experiments import EXPERIMENTS
+
+    fig9 = str(ROOT / "experiments" / "fig9_coef_activation.toml")
+    assert cli.main(["validate", fig9, "--set", 'execution.scheduler=["local", "local:2"]']) == 2
+    assert capsys.readouterr().err.splitlines() == ["--set: execution.scheduler: cannot be swept"]
+    monkeypatch.setitem(EXPERIMENTS, "tiny", lambda cfg, rundir, progress: {"ok": 1})
+    (tmp_path / "tiny.toml").write_text('[experiment]\nkind = "tiny"\n')
+    assert _run(tmp_path / "tiny.toml", tmp_path / "out", "-q", "--scheduler", "local:2") == 0
+    assert capsys.readouterr().err.splitlines() == [
+        "--scheduler: warning: execution.scheduler has no effect on experiment.kind 'tiny' "
+        "(it has no GA runs): it runs here"
+    ]
+    assert json.loads((tmp_path / "out" / "results.json").read_text()) == {"ok": 1}
+
+
 def test_a_worker_without_the_package_is_refused(tmp_path, capsys):
     from distributed import LocalCluster
 
