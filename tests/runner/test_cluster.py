@@ -109,7 +109,8 @@ def test_two_workers_give_the_in_process_bytes(workers, reference, tmp_path, cap
     tasks = _tasks(tmp_path / "dask")
     assert sorted(t["run"] for t in tasks) == sorted(NAMES)
     assert {t["resumed_from"] for t in tasks} == {0}
-    assert len({t["pid"] for t in tasks}) == 2 and os.getpid() not in {t["pid"] for t in tasks}
+    # In the workers' processes, not here (which of the two took how many is Dask's call).
+    assert {t["pid"] for t in tasks} <= set(workers.client.run(os.getpid).values())
     assert not (tmp_path / "dask" / cluster.ATTEMPT).exists()
 
 
