@@ -277,6 +277,7 @@ def test_a_worker_running_other_code_is_refused(workers, tmp_path, capsys, monke
     assert f"runs other code than this client: code {here['code']} (here 000000000000)" in err
 
 
+@pytest.mark.slow  # (seconds: kept out of the default suite's 5 minutes)
 def test_an_in_process_checkpoint_continues_on_the_cluster(workers, reference, tmp_path):
     """A batched checkpoint (an in-process run interrupted at generation 3) is split into
     per-run checkpoints and the workers go on from there."""
@@ -315,6 +316,7 @@ def test_a_sweep_s_points_and_runs_go_out_together(workers, tmp_path):
     assert len(tasks) == 3 * 2 and len({t["point"] for t in tasks}) == 3
 
 
+@pytest.mark.slow  # (seconds: kept out of the default suite's 5 minutes)
 def test_the_dashboard_is_on_loopback_and_printed(tmp_path, capsys, monkeypatch):
     """``execution.dashboard``: refused without bokeh (one line, exit 2); with it, served
     on 127.0.0.1 and its address printed. (bokeh is not a dependency: the scheduler then
