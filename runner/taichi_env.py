@@ -11,6 +11,9 @@ import io
 import os
 
 _initialised: dict[str, int] = {}
+# Taichi's default (100 MB) holds about four bodies' episode kernels: more, and the oldest
+# are evicted and compiled again (minutes each). 1 GiB keeps every body, capacity and test.
+OFFLINE_CACHE_BYTES = 2**30
 
 
 def init_taichi(threads: int = 0, quiet: bool = False) -> bool:
@@ -44,6 +47,7 @@ def _init(ti, n: int) -> None:
         arch=ti.cpu,
         cpu_max_num_threads=n,
         offline_cache=True,
+        offline_cache_max_size_of_files=OFFLINE_CACHE_BYTES,
         default_fp=ti.f32,
         log_level=ti.WARN,
     )
