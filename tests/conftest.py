@@ -17,3 +17,46 @@ def taichi_cpu():
         log_level=ti.WARN,
     )
     yield
+
+
+def _restore(sim) -> None:
+    """A shared simulator back to its defaults (dt, flat plane, friction, gravity, sweeps)
+    and its standing pose, whatever the test changed (and even when it failed)."""
+    from physics import api
+
+    sim.configure(
+        dt=0.01, slope_deg=0.0, friction=api.FRICTION_MAX, gravity=api.GRAVITY,
+        n_iter=api.DEFAULT_ITERATIONS,
+    )  # fmt: skip
+    sim.reset()
+
+
+@pytest.fixture(scope="session")
+def _simple_sim():
+    from physics.api import BipedSim
+    from physics.model import build_model
+
+    return BipedSim(build_model("simple"), 8)
+
+
+@pytest.fixture(scope="session")
+def _box_sim():
+    from physics.api import BipedSim
+    from physics.model import build_model
+
+    return BipedSim(build_model("box"), 1)
+
+
+@pytest.fixture
+def simple(_simple_sim):
+    """8 simple bipeds, shared by the session (each BipedSim compiles its own step kernel,
+    about 40 s), restored to the defaults after every test."""
+    yield _simple_sim
+    _restore(_simple_sim)
+
+
+@pytest.fixture
+def box(_box_sim):
+    """One free box, shared by the session like ``simple``."""
+    yield _box_sim
+    _restore(_box_sim)

@@ -8,9 +8,7 @@ single plane's, bit for bit.
 import numpy as np
 import pytest
 
-from physics.api import BipedSim
 from physics.ground import Ground
-from physics.model import build_model
 
 _TOL_REST_PEN = 1e-3  # m, as tests/physics/test_physics_validation.py
 _TOL_CREEP = 1e-4  # m over 5 s
@@ -39,16 +37,6 @@ def test_ground_profiles_that_are_not_unions_are_refused():
         Ground((8.6, 0.0), (0.0, 0.0))
     with pytest.raises(ValueError, match="uphill"):
         Ground.transition(-5.0, 2.0)
-
-
-@pytest.fixture(scope="module")
-def simple():
-    return BipedSim(build_model("simple"), 4)
-
-
-@pytest.fixture(scope="module")
-def box():
-    return BipedSim(build_model("box"), 1)
 
 
 def _trajectory(sim, ground, steps=200):

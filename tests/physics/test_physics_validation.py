@@ -42,16 +42,6 @@ def pendulum():
     return BipedSim(build_model("pendulum"), 2, dt=0.001)
 
 
-@pytest.fixture(scope="module")
-def simple():
-    return BipedSim(build_model("simple"), 8)
-
-
-@pytest.fixture(scope="module")
-def box():
-    return BipedSim(build_model("box"), 1)
-
-
 @pytest.mark.parametrize("theta0", [0.1, 2.5])
 def test_pendulum_period(pendulum, theta0):
     m = pendulum.model_np

@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from physics.api import BipedSim
 from physics.model import build_model
 from runner import cli, replay, saved
 from runner.config import ConfigError
@@ -80,15 +79,14 @@ def _kernel_read(
 
 
 @pytest.fixture(scope="module")
-def simple():
-    model = build_model("simple")
-    names = list(model.body_name)
-    es = EpisodeSettings(
+def feet():
+    """Episode settings with the simple biped's feet and unit scales."""
+    names = list(build_model("simple").body_name)
+    return EpisodeSettings(
         sensor_scale=np.ones(MAX_SENSORS),
         foot_left=names.index("left_foot"),
         foot_right=names.index("right_foot"),
     )
-    return BipedSim(model, 3), es
 
 
 def _read(sim, es) -> np.ndarray:
@@ -98,17 +96,20 @@ def _read(sim, es) -> np.ndarray:
     return out
 
 
-def test_readings_follow_the_body(simple):
-    sim, es = simple
+def test_readings_follow_the_body(simple, feet):
+    """On the 8.6 degree slope: pitch and pitch rate of the base as set, the slope; no
+    contact before a step; after one, feet in contact except for the bipeds in the air."""
+    sim, es, n = simple, feet, simple.n_envs
     m = sim.model_np
     sim.configure(slope_deg=8.6)
-    pos, quat, q = m.standing_pose(8.6)
-    pitch = np.array([0.0, 0.2, -0.1])
+    pos, _, q = m.standing_pose(8.6)
+    pitch = np.linspace(-0.2, 0.2, n)
     quats = np.stack([[np.cos(a / 2), 0.0, np.sin(a / 2), 0.0] for a in pitch])
-    qvel = np.zeros((3, m.n_dofs))
-    qvel[:, 4] = [0.0, 0.5, -1.5]  # about +y (the base's angular DoFs are 3..5)
-    base = np.tile(pos, (3, 1))
-    base[2, 2] += 0.5  # biped 2 in the air
+    qvel = np.zeros((n, m.n_dofs))
+    qvel[:, 4] = np.linspace(-1.5, 0.5, n)  # about +y (the base's angular DoFs are 3..5)
+    base = np.tile(pos, (n, 1))
+    air = np.arange(n) % 3 == 2
+    base[air, 2] += 0.5  # every third biped in the air
     sim.reset(base_pos=base, base_quat=quats, joint_q=q, qvel=qvel)
     before = _read(sim, es)
     assert np.all(before[:, :2] == 0.0)  # no contacts detected before a step
@@ -117,11 +118,10 @@ def test_readings_follow_the_body(simple):
     np.testing.assert_allclose(before[:, 5], SLOPE_RAD, atol=1e-6)
     np.testing.assert_allclose(before[:, 4], SLOPE_RAD, atol=1e-6)  # scale 1
     sim.reset(base_pos=base, joint_q=q)
-    sim.set_motors(np.zeros((3, m.n_joints)))
+    sim.set_motors(np.zeros((n, m.n_joints)))
     sim.step(1)
     after = _read(sim, es)
-    sim.configure(slope_deg=0.0)
-    assert np.all(after[:2, :2] == 1.0) and np.all(after[2, :2] == 0.0)
+    assert np.all(after[~air, :2] == 1.0) and np.all(after[air, :2] == 0.0)
 
 
 # -- closed loop against open loop on the toy chain -------------------------------------
