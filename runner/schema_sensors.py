@@ -125,9 +125,14 @@ class Sensors:
         return errors
 
     @property
+    def surface_driven(self) -> bool:
+        """Whether coef follows the sensed slope (a gain given or evolved)."""
+        return self.coef_slope_gain != 0.0 or self.evolve_coef_gain
+
+    @property
     def acts(self) -> bool:
         """Whether the sensors change anything (inputs listed or a coef gain)."""
-        return bool(self.inputs) or self.coef_slope_gain != 0.0 or self.evolve_coef_gain
+        return bool(self.inputs) or self.surface_driven
 
     def wiring(self, n_neurons: int) -> list[tuple[int, int]]:
         """(neuron, sensor index in ``SENSORS``) of every weight gene, in gene order."""
@@ -223,8 +228,7 @@ class Feedback:
         errors = []
         if "sensory" in self.controllers and not sensors.inputs:
             errors.append(("controllers", "'sensory' needs sensors.inputs"))
-        surface = sensors.coef_slope_gain != 0.0 or sensors.evolve_coef_gain
-        if "surface" in self.controllers and not surface:
+        if "surface" in self.controllers and not sensors.surface_driven:
             errors.append(
                 ("controllers", "'surface' needs sensors.coef_slope_gain or evolve_coef_gain")
             )

@@ -190,7 +190,7 @@ def compare(cfg, rows: list[dict]) -> list[dict]:
 
 
 def write_tables(rundir, cfg, rows, summary, tests) -> None:
-    rundir.write_csv("tables/champions.csv", [{k: v for k, v in r.items()} for r in rows])
+    rundir.write_csv("tables/champions.csv", rows)
     flat = []
     for c, per in summary.items():
         for k, v in per.items():
