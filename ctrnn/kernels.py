@@ -8,16 +8,23 @@ so no atomics and no dependence on the thread count.
 The step, for a later kernel (e.g. runner's episode: ctrnn step -> joint commands ->
 physics step) to call on register values::
 
-    y, bias = func_step(y, bias, weight, rate, external_input,
-                        coef, bias_limit, noise_std, adapt, rule, seed, net_id, step)
+    settings = StepSettings(coef=coef, bias_limit=bias_limit, noise_std=noise_std,
+                            adapt=adapt, rule=rule, seed=seed)
+    y, bias = func_step(y, bias, weight, rate, external_input, settings, net_id, step)
 
     y, bias, rate, external_input : ti.Vector(n) float32 (rate_i = dt / tau_i)
     weight                        : ti.Matrix(n, n) float32, weight[i_post, i_pre]
-    coef, bias_limit, noise_std   : float32 (bias_limit <= 0: no clipping)
-    adapt, rule                   : int (adapt != 0: adaptive variant;
+    settings                      : ``StepSettings``, the settings of ``ctrnn.Settings``
+                                    that act within a step (``Settings.kernel_args``):
+      coef, bias_limit, noise_std : float32 (bias_limit <= 0: no clipping)
+      adapt, rule                 : int32 (adapt != 0: adaptive variant;
                                     rule RULE_LITERAL or RULE_RELAX)
-    seed, net_id, step            : uint32 noise key (step = absolute Euler step index)
+      seed                        : uint32, the noise key's seed
+    net_id, step                  : uint32, the rest of the noise key (step = absolute
+                                    Euler step index)
     returns                       : (y(t+1), bias(t+1)), ti.Vector(n) float32 each
+
+A caller whose coef changes during an episode (a schedule) sets ``settings.coef`` between steps.
 
 Order within one step (the same in ``ctrnn.reference``): Euler update of all y with the old
 biases (Eq. 1), then node noise on y (Fig. 2), then bias adaptation from the new y (Eq. 3;
@@ -34,6 +41,11 @@ from ctrnn.settings import RULE_LITERAL, RULE_RELAX  # noqa: F401 (documented ke
 
 _GOLDEN = GOLDEN  # the same constant as the NumPy twin
 _U24 = 2.0**-24
+
+StepSettings = ti.types.struct(
+    coef=ti.f32, bias_limit=ti.f32, noise_std=ti.f32, adapt=ti.i32, rule=ti.i32, seed=ti.u32
+)
+"""The settings one CTRNN step reads (see the module docstring), as one struct value."""
 
 
 @ti.func
@@ -116,39 +128,25 @@ def func_center_crossing_bias(weight):
 
 
 @ti.func
-def func_step(
-    y,
-    bias,
-    weight,
-    rate,
-    external_input,
-    coef,
-    bias_limit,
-    noise_std,
-    adapt,
-    rule,
-    seed,
-    net_id,
-    step,
-):
+def func_step(y, bias, weight, rate, external_input, settings, net_id, step):
     """One CTRNN step of one network on register values; see the module docstring.
 
     Eq. 1 (Euler, old biases) -> noise on y (Fig. 2) -> Eq. 3 (adaptive only) -> clipping.
     """
     synaptic = weight @ func_sigmoid(y + bias)
     y_new = y + rate * (-y + synaptic + external_input)
-    if noise_std > 0.0:
-        key = func_noise_key(seed, net_id, step)
+    if settings.noise_std > 0.0:
+        key = func_noise_key(settings.seed, net_id, step)
         for i_n in ti.static(range(y.n)):
-            y_new[i_n] += noise_std * func_standard_normal_keyed(key, i_n)
+            y_new[i_n] += settings.noise_std * func_standard_normal_keyed(key, i_n)
     bias_new = bias
-    if adapt != 0:
-        if rule == RULE_LITERAL:
-            bias_new = bias - coef * y_new
+    if settings.adapt != 0:
+        if settings.rule == RULE_LITERAL:
+            bias_new = bias - settings.coef * y_new
         else:
-            bias_new = bias - coef * (bias + y_new)
-        if bias_limit > 0.0:
-            bias_new = ti.math.clamp(bias_new, -bias_limit, bias_limit)
+            bias_new = bias - settings.coef * (bias + y_new)
+        if settings.bias_limit > 0.0:
+            bias_new = ti.math.clamp(bias_new, -settings.bias_limit, settings.bias_limit)
     return y_new, bias_new
 
 
@@ -199,22 +197,13 @@ def kernel_advance(
     for i_e in range(fields.n_envs):
         y, bias, weight, rate, external_input = func_load_network(fields, i_e, dt)
         net_id = fields.net_id[i_e]
+        settings = StepSettings(
+            coef=coef, bias_limit=bias_limit, noise_std=noise_std, adapt=adapt, rule=rule,
+            seed=seed,
+        )  # fmt: skip
         for t in range(n_steps):
-            y, bias = func_step(
-                y,
-                bias,
-                weight,
-                rate,
-                external_input,
-                coef,
-                bias_limit,
-                noise_std,
-                adapt,
-                rule,
-                seed,
-                net_id,
-                ti.cast(step0 + t, ti.u32),
-            )
+            step = ti.cast(step0 + t, ti.u32)
+            y, bias = func_step(y, bias, weight, rate, external_input, settings, net_id, step)
         func_store_network(fields, i_e, y, bias)
 
 
@@ -273,27 +262,18 @@ def kernel_simulate(
             for i_pre in ti.static(range(n)):
                 weight_e[i_post, i_pre] = weight[i_e, i_post, i_pre]
         ident = net_id[i_e]
+        settings = StepSettings(
+            coef=coef, bias_limit=bias_limit, noise_std=noise_std, adapt=adapt, rule=rule,
+            seed=seed,
+        )  # fmt: skip
         acc = ti.Vector.zero(ti.f64, n)
         lo = ti.Vector.zero(ti.f64, n) + 2.0  # outputs lie in (0, 1)
         hi = ti.Vector.zero(ti.f64, n) - 1.0
         prev = ti.Vector.zero(ti.f64, n)
         for t in range(n_steps + 1):
             if t > 0:
-                y, bias = func_step(
-                    y,
-                    bias,
-                    weight_e,
-                    rate,
-                    inp,
-                    coef,
-                    bias_limit,
-                    noise_std,
-                    adapt,
-                    rule,
-                    seed,
-                    ident,
-                    ti.cast(step0 + t - 1, ti.u32),
-                )
+                step = ti.cast(step0 + t - 1, ti.u32)
+                y, bias = func_step(y, bias, weight_e, rate, inp, settings, ident, step)
             if t >= rec_start and (t - rec_start) % rec_every == 0:
                 i_rec = (t - rec_start) // rec_every
                 if i_rec < rec_count:

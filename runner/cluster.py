@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from runner import evolution_runs
+from runner.schema_body import body_modules
 from runner.schema_execution import parse_scheduler
 
 ATTEMPT = "ATTEMPT"  # in the top run directory while runs are out on the workers
@@ -341,7 +342,8 @@ def _evolve_on(s: Session, top, work: list[_Work], progress) -> list[dict]:
     for i, w in enumerate(work):
         key = f"cpg-{attempt[:8]}-{i:05d}-{w.spec.name}"
         future = s.client.submit(run_task, w.cfg, str(w.point), w.spec, str(attempt_file),
-                                 attempt, topic, ours, key=key, pure=False)  # fmt: skip
+                                 attempt, topic, ours, body_modules(), key=key,
+                                 pure=False)  # fmt: skip
         futures[future] = i
     tally = _Tally(work)
     records: list[dict | None] = [None] * len(work)

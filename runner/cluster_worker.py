@@ -20,6 +20,7 @@
 from __future__ import annotations
 
 import hashlib
+import importlib
 import os
 import queue
 import resource
@@ -160,16 +161,27 @@ def _attempt(path: Path) -> str:
 
 
 def run_task(
-    cfg, point: str, spec, attempt_file: str, attempt: str, topic: str, expected: dict
+    cfg,
+    point: str,
+    spec,
+    attempt_file: str,
+    attempt: str,
+    topic: str,
+    expected: dict,
+    modules: tuple[str, ...] = (),
 ) -> dict:
     """Evolve one run in ``point/runs/<name>/`` for attempt ``attempt``; progress events
     go to the client on ``topic``. Returns ``evolution_runs.evolve_run``'s record plus
     where and when it ran. RuntimeError on a worker whose ``versions`` differ from the
-    client's ``expected`` (one that joined after the client checked the others)."""
+    client's ``expected`` (one that joined after the client checked the others).
+    ``modules`` are imported first: those that registered the client's bodies
+    (``runner.schema_body.body_modules``)."""
     from distributed import get_worker
 
     from runner import evolution_runs
 
+    for name in modules:
+        importlib.import_module(name)
     worker = get_worker()
     differ = other_versions(versions(describe()), expected)
     if differ:

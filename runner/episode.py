@@ -321,13 +321,21 @@ def func_sensors(model: ti.template(), state: ti.template(), params: ti.template
 
 
 @ti.func
-def func_network_steps(y, bias, weight, rate, inp, es: ti.template(), coef, adapt, net_id, step0):
+def func_step_settings(es: ti.template(), adapt):
+    """The ``ctrnn.kernels.StepSettings`` of a network (``adapt``: its variant adapts), at
+    coef 0: the episode sets the coef of each step (its schedule)."""
+    return ctrnn_kernels.StepSettings(
+        coef=0.0, bias_limit=es.bias_limit[None], noise_std=es.noise_std[None], adapt=adapt,
+        rule=es.rule[None], seed=es.seed[None],
+    )  # fmt: skip
+
+
+@ti.func
+def func_network_steps(y, bias, weight, rate, inp, es: ti.template(), settings, net_id, step0):
     """``es.net_steps`` CTRNN steps (numbered step0 ...) on register values."""
     for k in range(es.net_steps[None]):
-        y, bias = ctrnn_kernels.func_step(
-            y, bias, weight, rate, inp, coef, es.bias_limit[None], es.noise_std[None],
-            adapt, es.rule[None], es.seed[None], net_id, ti.cast(step0 + k, ti.u32),
-        )  # fmt: skip
+        step = ti.cast(step0 + k, ti.u32)
+        y, bias = ctrnn_kernels.func_step(y, bias, weight, rate, inp, settings, net_id, step)
     return y, bias
 
 
@@ -351,7 +359,7 @@ def kernel_episode(
     """
     for i_e in range(n_envs):
         y, bias, weight, rate, inp = ctrnn_kernels.func_load_network(net, i_e, es.dt_net[None])
-        adapt = ep.adapt[i_e]
+        settings = func_step_settings(es, ep.adapt[i_e])
         net_id = net.net_id[i_e]
         n_warmup = es.n_warmup[None]
         net_steps = es.net_steps[None]
@@ -361,12 +369,10 @@ def kernel_episode(
         gain = ep.coef_gain[i_e]
         if begin != 0:
             coef0, _ = func_coef_at(es, 0.0)
+            settings.coef = coef0
             for t in range(n_warmup):
-                y, bias = ctrnn_kernels.func_step(
-                    y, bias, weight, rate, inp, coef0, es.bias_limit[None],
-                    es.noise_std[None], adapt, es.rule[None], es.seed[None], net_id,
-                    ti.cast(t, ti.u32),
-                )  # fmt: skip
+                step = ti.cast(t, ti.u32)
+                y, bias = ctrnn_kernels.func_step(y, bias, weight, rate, inp, settings, net_id, step)
             func_forward_kinematics(model, state, i_e)
             com0 = func_com(model, state, i_e)
             h_point = func_height_point(state, i_e, com0, height_ref)
@@ -394,8 +400,9 @@ def kernel_episode(
                     for k in ti.static(range(MAX_SENSORS)):
                         inp[i_n] += ep.sensor_weight[i_e, i_n, k] * sensed[k]
                 coef = ti.max(coef + gain * ti.cast(slope, ti.f32), 0.0)
+            settings.coef = coef
             y, bias = func_network_steps(
-                y, bias, weight, rate, inp, es, coef, adapt, net_id, n_warmup + t * net_steps
+                y, bias, weight, rate, inp, es, settings, net_id, n_warmup + t * net_steps
             )
             out = ctrnn_kernels.func_sigmoid(y + bias)
             func_joint_command(model, state, i_e, out, es)
@@ -444,9 +451,8 @@ def build_biped(physics_cfg):
         foot_arc_deg=physics_cfg.foot_arc_deg,
         foot_segment_length=physics_cfg.foot_segment_length,
     )
-    if physics_cfg.biped == "chain":
-        kwargs["chain_links"] = physics_cfg.chain_links
-    return build_model(physics_cfg.biped, **kwargs)
+    body = physics_cfg.body
+    return build_model(body.kind, **kwargs, **dict(body.options))
 
 
 class Evaluator:

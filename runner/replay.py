@@ -322,7 +322,7 @@ def load_champion_file(path: str | Path, sets=()) -> tuple:
     """(config, Champion, committed gait or {}) of a champion file (``champion_toml``);
     ``ConfigError`` for a bad file, with its name and key."""
     from runner import config as _config
-    from runner.schema import Config
+    from runner.schema import Config, drop_retired
     from runner.toml_locate import Source
 
     path = Path(path)
@@ -352,6 +352,7 @@ def load_champion_file(path: str | Path, sets=()) -> tuple:
     except (TypeError, ValueError) as e:
         raise _config.ConfigError([f"{path}: {CHAMPION_TABLE}: {e}"]) from None
     raw, overridden, errors = _config.apply_overrides(raw, list(sets))
+    drop_retired(raw)
     cfg = _config.build(Config, raw, Source(str(path), text, overridden))
     if errors:
         raise _config.ConfigError(errors)

@@ -461,7 +461,7 @@ class Config:
         mismatch = speeds_per_knot(self.fitness.target_speed, self.ctrnn.schedule, "ctrnn.coef")
         if mismatch:
             errors.append(("fitness.target_speed", mismatch))
-        has_feet = self.physics.biped != "chain"
+        has_feet = self.physics.body.has_feet
         for key, message in self.sensors.check_network(self.ctrnn.n_neurons, has_feet):
             errors.append((f"sensors.{key}", message))
         if self.experiment.kind == "feedback":
@@ -495,10 +495,26 @@ def steps(duration: float, dt: float) -> int:
     return int(round(duration / dt))
 
 
-def _default_name(raw: dict, path: Path) -> None:
+RETIRED = (("physics", "chain_links"),)
+"""Keys that configs written by earlier versions (a run's or a champion's config.toml)
+hold and that never acted on a body a config can name today: dropped from written
+configs (``drop_retired``), unknown keys in any other file."""
+
+
+def drop_retired(raw: dict) -> None:
+    """Remove the ``RETIRED`` keys from ``raw``, a config that a run or ``champion_toml``
+    wrote."""
+    for table, key in RETIRED:
+        if isinstance(raw.get(table), dict):
+            raw[table].pop(key, None)
+
+
+def _prepare(raw: dict, path: Path) -> None:
     experiment = raw.get("experiment")
     if isinstance(experiment, dict) and "name" not in experiment:
         experiment["name"] = path.stem
+    if isinstance(experiment, dict) and experiment.get("resolved") is True:
+        drop_retired(raw)
 
 
 def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Config:
@@ -507,7 +523,7 @@ def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -
     (``runner.profiles``)."""
     from runner import profiles
 
-    return _config.load(path, Config, overrides, prepare=_default_name, layer=profiles.apply)
+    return _config.load(path, Config, overrides, prepare=_prepare, layer=profiles.apply)
 
 
 def table_warnings(path: str | Path, cfg: Config, overrides=()) -> list[str]:
@@ -538,6 +554,7 @@ def same_config(text: str, cfg: Config) -> bool:
     toml = _config.tomllib
     try:
         raw = toml.loads(text)
+        drop_retired(raw)
         return _config.build(Config, raw, _config.Source("checkpoint", text, ())) == cfg
     except (toml.TOMLDecodeError, _config.ConfigError):
         return False

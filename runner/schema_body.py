@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 from physics import api as _physics_api
 from physics.ground import Ground
@@ -13,15 +13,47 @@ from runner.config import meta
 
 
 @dataclass(frozen=True)
+class Body:
+    """A body that ``physics.biped`` can name: a ``physics.model.build_model`` kind, its
+    actuated joints (one CTRNN neuron each, Sect. 6) and any further build keywords."""
+
+    kind: str
+    n_joints: int
+    doc: str
+    has_feet: bool = True  # foot contact sensors ([sensors]) need feet
+    options: tuple[tuple[str, Any], ...] = ()  # (build_model keyword, value) pairs
+    module: str = ""  # the module that registered it (Dask workers import it first)
+
+
+BODIES: dict[str, Body] = {
+    "simple": Body("simple", 6, "the simple biped of Table 1: 6 actuated joints"),
+    "complete": Body("complete", 9, "the complete biped with arms and torso: 9 joints"),
+}
+"""The bodies of ``physics.biped``; ``register_body`` adds one (the tests add a toy)."""
+
+
+def register_body(name: str, body: Body) -> None:
+    """Make ``body`` a valid ``physics.biped`` under ``name`` in this process; a Dask run
+    imports ``body.module`` in its workers first, so that they know it too."""
+    BODIES[name] = body
+
+
+def body_modules() -> tuple[str, ...]:
+    """The modules that registered bodies (for workers in other processes)."""
+    return tuple(sorted({b.module for b in BODIES.values() if b.module}))
+
+
+def _bodies_doc() -> str:
+    return "; ".join(f"{name}: {b.doc}" for name, b in BODIES.items())
+
+
+@dataclass(frozen=True)
 class Physics:
     """The body and the world (Sect. 5, Table 1); passed to ``physics.model.build_model``."""
 
-    biped: Literal["simple", "complete", "chain"] = field(
+    biped: str = field(
         default="simple",
-        metadata=meta(
-            doc="body model: simple (6 joints), complete (9), chain (chain_links hinged "
-            "links on a welded anchor: a toy that compiles fast, for tests only)"
-        ),
+        metadata=meta(doc="body model: " + _bodies_doc(), choices=BODIES),
     )
     slope_deg: float = field(
         default=0.0, metadata=meta(doc="ground slope, rising along +x", unit="deg", ge=0, lt=45)
@@ -106,15 +138,15 @@ class Physics:
         default=_physics_api.DEFAULT_MAX_CONTACTS,
         metadata=meta(doc="contact points per biped before an overflow error", ge=1),
     )
-    chain_links: int = field(
-        default=_M["chain_links"],
-        metadata=meta(doc="links of the test-only chain model", ge=1, le=12),
-    )
+    @property
+    def body(self) -> Body:
+        """The registered ``Body`` that ``biped`` names."""
+        return BODIES[self.biped]
 
     @property
     def n_joints(self) -> int:
         """Actuated joints of the biped: one CTRNN neuron each (Sect. 6, Fig. 4)."""
-        return {"simple": 6, "complete": 9, "chain": self.chain_links}[self.biped]
+        return self.body.n_joints
 
     @property
     def ground_profile(self) -> Ground:

@@ -3,6 +3,7 @@
 import pytest
 import taichi as ti
 
+import tests.bodies  # noqa: F401 (registers the test-only bodies)
 from runner.taichi_env import OFFLINE_CACHE_BYTES
 
 

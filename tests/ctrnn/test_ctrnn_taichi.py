@@ -160,21 +160,14 @@ def _kernel_episode(
 ):
     for i_e in range(fields.n_envs):
         y, bias, weight, rate, external_input = kernels.func_load_network(fields, i_e, dt)
+        settings = kernels.StepSettings(
+            coef=coef, bias_limit=bias_limit, noise_std=noise_std, adapt=adapt, rule=rule,
+            seed=seed,
+        )  # fmt: skip
         for t in range(n_steps):
+            step = ti.cast(t, ti.u32)
             y, bias = kernels.func_step(
-                y,
-                bias,
-                weight,
-                rate,
-                external_input,
-                coef,
-                bias_limit,
-                noise_std,
-                adapt,
-                rule,
-                seed,
-                fields.net_id[i_e],
-                ti.cast(t, ti.u32),
+                y, bias, weight, rate, external_input, settings, fields.net_id[i_e], step
             )
         kernels.func_store_network(fields, i_e, y, bias)
 
@@ -210,9 +203,10 @@ def _kernel_hand_step(out: ti.types.ndarray(dtype=ti.f32, ndim=1)):
     bias = ti.Vector([0.0, -1.0])
     rate = ti.Vector([0.1, 0.05])  # dt / tau with dt = 0.1, tau = (1, 2)
     external_input = ti.Vector([0.5, 0.0])
-    y, bias = kernels.func_step(
-        y, bias, weight, rate, external_input, 0.1, 0.0, 0.0, 1, kernels.RULE_LITERAL, 0, 0, 0
+    settings = kernels.StepSettings(
+        coef=0.1, bias_limit=0.0, noise_std=0.0, adapt=1, rule=kernels.RULE_LITERAL, seed=0
     )
+    y, bias = kernels.func_step(y, bias, weight, rate, external_input, settings, 0, 0)
     for i in ti.static(range(2)):
         out[i] = y[i]
         out[2 + i] = bias[i]

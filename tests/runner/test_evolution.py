@@ -37,6 +37,7 @@ from runner.progress import Progress
 from runner.rundir import RunDir
 from runner.schema import load_config
 from runner.schema_modulation import CoefSchedule
+from tests.bodies import CPG
 from tests.runner.toy import toy
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -230,7 +231,7 @@ def test_a_checkpoint_of_an_older_schema_resumes_another_config_does_not(toy, tm
 
 def _cpg(*args, cwd):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    cmd = [sys.executable, "-m", "runner", *args]
+    cmd = [sys.executable, *CPG, *args]
     # A shell's background job inherits SIGINT ignored, and Python then never raises
     # KeyboardInterrupt; give the child the default disposition whoever launched pytest.
     return subprocess.Popen(
@@ -387,7 +388,7 @@ def test_another_physics_table_of_the_same_body_needs_no_new_evaluator(toy):
         np.testing.assert_array_equal(reused[key], fresh[key])
     base = _evaluate(ev, nets, np.arange(12))
     assert not np.array_equal(base["distance"], reused["distance"])
-    assert not ev.accepts(_with(cfg, physics={"chain_links": 3}))
+    assert not ev.accepts(_with(cfg, physics={"biped": "chain3"}))
 
 
 class _FailingEvaluator:

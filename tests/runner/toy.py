@@ -9,7 +9,6 @@ it); they differ in seed, strategies and size only.
 KERNEL_TABLES = """
 [physics]
 biped = "chain"
-chain_links = 2
 [coupling]
 mapping = "velocity"
 [fitness]

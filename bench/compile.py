@@ -1,0 +1,144 @@
+"""Cold compile time and speed of the fused episode kernel under Taichi compile options.
+
+Each (body, option set) runs in a fresh process with the offline cache off, so every
+compile is cold. A row reports:
+
+- ``compile_s``: the first ``Evaluator.evaluate`` of one network (compile + 1 episode)
+  less one warm episode of one network;
+- ``steps_per_s``: biped-steps/s of ``--n`` copies of a committed walker champion (simple,
+  complete: all survive the whole episode) or ``--n`` random networks (chain), warm;
+- ``fitness_sha``: SHA-256 of those networks' fitness bits (equal rows compute the same).
+
+Usage::
+
+    python bench/compile.py                       # simple biped, every option set
+    python bench/compile.py --bodies simple,chain --options default,no_adv --n 100
+
+The chain body is the tests' (``tests/bodies.py``). Results: ``bench/RESULTS.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+if sys.path and Path(sys.path[0]).resolve() == ROOT / "bench":
+    sys.path[0] = str(ROOT)  # bench/physics.py must not shadow the physics package
+
+OPTIONS = {
+    "default": {},
+    "no_adv": {"advanced_optimization": False},
+    "llvm_o1": {"opt_level": 1},
+    "no_adv_llvm_o1": {"advanced_optimization": False, "opt_level": 1},
+    "no_cfg_opt": {"cfg_optimization": False},
+    "llvm_o0": {"opt_level": 0},
+    "no_loop_cache": {"cache_loop_invariant_global_vars": False},
+    "one_compile_thread": {"num_compile_threads": 1},
+}
+CHAMPIONS = {  # bodies whose speed batch is a committed walker, tiled
+    "simple": ROOT / "experiments" / "champions" / "fig6_flat_walker.toml",
+    "complete": ROOT / "experiments" / "champions" / "fig8_complete_walker.toml",
+}
+CONFIGS = {  # the others: random networks of this config
+    "chain": (
+        ROOT / "experiments" / "fig6_flat.toml",
+        ["physics.biped=chain", "ctrnn.n_neurons=2", "fitness.height_lo=0.8"],
+    ),
+}
+
+
+def _child(body: str, option: str, n: int, threads: int) -> dict:
+    import numpy as np
+    import taichi as ti
+
+    ti.init(arch=ti.cpu, offline_cache=False, cpu_max_num_threads=threads,
+            default_fp=ti.f32, log_level=ti.WARN, **OPTIONS[option])  # fmt: skip
+    import tests.bodies  # noqa: F401 (the chain body)
+    from runner.episode import Evaluator
+    from runner.genome import STRATEGIES
+    from runner.replay import load_champion_file
+    from runner.schema import load_config
+
+    rng = np.random.default_rng(0)
+    if body in CHAMPIONS:  # every biped walks the whole episode
+        cfg, champ, _ = load_champion_file(CHAMPIONS[body])
+        cfg = replace(cfg, evolution=replace(cfg.evolution, batch_bipeds=128))
+
+        def nets(k):
+            tile = [np.repeat(a[None], k, 0) for a in (champ.weight, champ.tau, champ.bias0)]
+            return (*tile, np.full(k, int(STRATEGIES[champ.strategy].adapts), np.int32))
+    else:
+        path, sets = CONFIGS[body]
+        cfg = load_config(path, [*sets, "evolution.batch_bipeds=128"])
+        nj = cfg.ctrnn.n_neurons
+
+        def nets(k):
+            w = rng.uniform(-16, 16, (k, nj, nj))
+            tau = rng.uniform(1, 2, (k, nj))
+            b = rng.uniform(-4, 4, (k, nj))
+            return w, tau, b, np.ones(k, np.int32)
+
+    t0 = time.perf_counter()
+    ev = Evaluator(cfg, 128)
+    one = nets(1)
+    ev.evaluate(*one)
+    first = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    ev.evaluate(*one)
+    warm_one = time.perf_counter() - t1
+    batch = nets(n)
+    t2 = time.perf_counter()
+    res = ev.evaluate(*batch)
+    dt = time.perf_counter() - t2
+    steps = int(np.sum(res["steps"]))
+    fitness = np.ascontiguousarray(res["distance"], dtype=np.float64)
+    return {
+        "body": body,
+        "option": option,
+        "threads": threads,
+        "compile_s": round(first - warm_one, 2),
+        "steps_per_s": round(steps / dt),
+        "biped_steps": steps,
+        "fitness_sha": hashlib.sha256(fitness.tobytes()).hexdigest()[:12],
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bodies", default="simple")
+    ap.add_argument("--options", default=",".join(OPTIONS))
+    ap.add_argument("--n", type=int, default=100, help="networks in the speed batch")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--child", nargs=2, metavar=("BODY", "OPTION"), help=argparse.SUPPRESS)
+    ap.add_argument("--out", type=Path, help="append the rows as JSON lines here")
+    a = ap.parse_args(argv)
+    if a.child:
+        print(json.dumps(_child(*a.child, a.n, a.threads)))
+        return 0
+    for body in a.bodies.split(","):
+        for option in a.options.split(","):
+            env = {**os.environ, "PYTHONPATH": str(ROOT), "ENABLE_TAICHI_HEADER_PRINT": "0"}
+            cmd = [sys.executable, __file__, "--child", body, option, "--n", str(a.n),
+                   "--threads", str(a.threads)]  # fmt: skip
+            r = subprocess.run(cmd, env=env, capture_output=True, text=True)
+            if r.returncode:
+                print(f"{body} {option}: failed\n{r.stderr[-2000:]}", file=sys.stderr)
+                continue
+            row = r.stdout.strip().splitlines()[-1]
+            print(row, flush=True)
+            if a.out:
+                with a.out.open("a") as f:
+                    f.write(row + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
