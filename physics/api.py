@@ -191,6 +191,9 @@ class StateFields:
         (the ground plane it touches) [i_e, i_c].
     Warm start: motor_mode [i_e, i_j] (active set), motor_lambda, limit_lambda [i_e, i_j, 2],
         cand_lambda [i_e, plane * n_cand + i_cand, 3] (N s, per candidate and ground plane).
+    Dynamics (per step): mass_matrix [i_e, i_dof, i_dof] (the joint-space mass matrix M,
+        kg, kg m, kg m^2); qfrc_bias [i_e, 0, i_dof] (the bias forces C(q, qvel) less the
+        applied joint torques, N or N m: MuJoCo's qfrc_bias).
     Scratch (per step): xpos, xrot, xcom, xinert, twist_w/v, acc_w/v, frc_n/f, ci_m/h/rot
         [i_e, i_b]; dof_a, dof_u [i_e, i_dof]; row_* [i_e, i_row].
     """
@@ -207,7 +210,6 @@ class StateFields:
         self.joint_q = ti.field(F, (n, nj))
         self.qvel = ti.field(F, (n, nd))
         self.errno = ti.field(ti.i32, n)
-        self.pgs_count = ti.field(ti.i32, n)
         self.joint_target_vel = ti.field(F, (n, nj))
         self.joint_max_torque = ti.field(F, (n, nj))
         self.joint_torque = ti.field(F, (n, nj))
@@ -229,9 +231,9 @@ class StateFields:
         self.contact_plane = ti.field(ti.i32, (n, mc))
         self.row_jac = ti.field(F, (n, mr, nd))
         self.row_w = ti.field(F, (n, mr, nd))
-        self.mass = ti.field(F, (n, nd, nd))
+        self.mass_matrix = ti.field(F, (n, nd, nd))
         self.chol = ti.field(F, (n, nd, nd))
-        self.bias = ti.field(F, (n, 1, nd))
+        self.qfrc_bias = ti.field(F, (n, 1, nd))
         self.tmp = ti.field(F, (n, 1, nd))
         self.free_idx = ti.field(ti.i32, (n, nd))
         self.n_free = ti.field(ti.i32, n)
@@ -242,7 +244,6 @@ class StateFields:
         self.motor_mode = ti.field(ti.i32, (n, nj))
         self.mot_target, self.mot_lo = ti.field(F, (n, nj)), ti.field(F, (n, nj))
         self.mot_hi = ti.field(F, (n, nj))
-        self.dt_cache = ti.field(F, n)
         self.row_invd, self.row_b = ti.field(F, (n, mr)), ti.field(F, (n, mr))
         self.row_lo, self.row_hi = ti.field(F, (n, mr)), ti.field(F, (n, mr))
         self.row_lam = ti.field(F, (n, mr))
@@ -295,7 +296,7 @@ def kernel_energy(
         ke = ti.cast(0.0, F)
         for i in range(model.n_dofs):
             for j in range(model.n_dofs):
-                ke += 0.5 * state.qvel[i_e, i] * state.mass[i_e, i, j] * state.qvel[i_e, j]
+                ke += 0.5 * state.qvel[i_e, i] * state.mass_matrix[i_e, i, j] * state.qvel[i_e, j]
         out[i_e, 0] = ke
         pe = ti.cast(0.0, F)
         for i_b in ti.static(range(model.n_bodies)):
@@ -310,7 +311,6 @@ def kernel_clear(state: ti.template()):
         for k in range(state.qvel.shape[1]):
             state.qvel[i_e, k] = 0.0
         state.errno[i_e] = 0
-        state.pgs_count[i_e] = 0
         state.n_contacts[i_e] = 0
         for i_j in range(state.joint_q.shape[1]):
             state.joint_target_vel[i_e, i_j] = 0.0

@@ -66,7 +66,7 @@ def func_equality_solve(model: ti.template(), state: ti.template(), i_e, n_rows)
         rhs = ti.cast(0.0, F)
         for b in range(nf):
             j = state.free_idx[i_e, b]
-            m_ij = state.mass[i_e, i, j]
+            m_ij = state.mass_matrix[i_e, i, j]
             rhs += m_ij * state.vstart[i_e, 0, j]
             if b <= a:
                 state.hmat[i_e, a, b] = m_ij

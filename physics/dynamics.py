@@ -36,7 +36,7 @@ def func_rot_inertia_origin(m, c, inert_c):
 
 @ti.func
 def func_mass_matrix(model: ti.template(), state: ti.template(), i_e):
-    """Joint-space mass matrix into state.mass[i_e, i, j] (kg, kg m, kg m^2).
+    """Joint-space mass matrix into state.mass_matrix[i_e, i, j] (kg, kg m, kg m^2).
 
     Uses state.ci_m / ci_h / ci_rot [i_e, i_b] for the composite inertias.
     """
@@ -66,12 +66,12 @@ def func_mass_matrix(model: ti.template(), state: ti.template(), i_e):
             val = ti.cast(0.0, F)
             if model.dof_mask[i_b, j] > 0.0:
                 val = state.dof_a[i_e, j].dot(n) + state.dof_u[i_e, j].dot(f)
-            state.mass[i_e, i, j] = val
-            state.mass[i_e, j, i] = val
+            state.mass_matrix[i_e, i, j] = val
+            state.mass_matrix[i_e, j, i] = val
         if i >= ti.static(model.n_base_dofs):
             # Rotor inertia (MuJoCo's armature) of the hinge's motor: keeps the 30 g feet
             # from making the free-joint system stiff when a motor saturates.
-            state.mass[i_e, i, i] += model.joint_armature[i - ti.static(model.n_base_dofs)]
+            state.mass_matrix[i_e, i, i] += model.joint_armature[i - ti.static(model.n_base_dofs)]
 
 
 @ti.func
@@ -121,7 +121,7 @@ def func_force_cross(w, v, n, f):
 
 @ti.func
 def func_bias_forces(model: ti.template(), state: ti.template(), i_e, gravity):
-    """Bias forces C(q, qvel) (N, N m) into state.bias[i_e, 0, :] by Newton-Euler, less
+    """Bias forces C(q, qvel) (N, N m) into state.qfrc_bias[i_e, 0, :] by Newton-Euler, less
     the applied hinge torques ``state.joint_applied``.
 
     Args:
@@ -166,9 +166,9 @@ def func_bias_forces(model: ti.template(), state: ti.template(), i_e, gravity):
         state.frc_f[i_e, par] += state.frc_f[i_e, i_b]
     for i in range(model.n_dofs):
         i_b = model.dof_body_f[i]
-        state.bias[i_e, 0, i] = state.dof_a[i_e, i].dot(state.frc_n[i_e, i_b]) + state.dof_u[
+        state.qfrc_bias[i_e, 0, i] = state.dof_a[i_e, i].dot(state.frc_n[i_e, i_b]) + state.dof_u[
             i_e, i
         ].dot(state.frc_f[i_e, i_b])
     # Applied hinge torques (state.joint_applied, N m) enter as negative bias: M qacc = -bias.
     for i_j in range(model.n_joints):
-        state.bias[i_e, 0, ti.static(model.n_base_dofs) + i_j] -= state.joint_applied[i_e, i_j]
+        state.qfrc_bias[i_e, 0, ti.static(model.n_base_dofs) + i_j] -= state.joint_applied[i_e, i_j]

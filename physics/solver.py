@@ -189,11 +189,11 @@ def func_masked_system(model: ti.template(), state: ti.template(), params: ti.te
     for a in range(nf):
         i = state.free_idx[i_e, a]
         for b in range(a + 1):
-            state.mass_free[i_e, a, b] = state.mass[i_e, i, state.free_idx[i_e, b]]
+            state.mass_free[i_e, a, b] = state.mass_matrix[i_e, i, state.free_idx[i_e, b]]
     for i in range(nd):
-        rhs = state.dof_imp[i_e, i] - dt * state.bias[i_e, 0, i]
+        rhs = state.dof_imp[i_e, i] - dt * state.qfrc_bias[i_e, 0, i]
         for j in range(nd):
-            rhs -= state.mass[i_e, i, j] * state.dof_dv[i_e, j]
+            rhs -= state.mass_matrix[i_e, i, j] * state.dof_dv[i_e, j]
         state.vstart[i_e, 0, i] = rhs
     func_cholesky(state, state.mass_free, i_e, nf)
     func_solve_free(state, i_e, state.vstart, 0, state.vstart, 0, nd)
@@ -337,9 +337,9 @@ def func_update_motor_modes(
     for i_j in range(model.n_joints):
         if state.motor_mode[i_e, i_j] == MODE_HOLD:
             d = nbd + i_j
-            imp = dt * state.bias[i_e, 0, d]
+            imp = dt * state.qfrc_bias[i_e, 0, d]
             for k in ti.static(range(nd)):
-                imp += state.mass[i_e, d, k] * (v[k] - state.qvel[i_e, k])
+                imp += state.mass_matrix[i_e, d, k] * (v[k] - state.qvel[i_e, k])
             for r in range(n_rows):
                 imp -= state.row_jac[i_e, r, d] * state.row_lam[i_e, r]
             lo, hi = state.mot_lo[i_e, i_j], state.mot_hi[i_e, i_j]
@@ -358,13 +358,12 @@ def func_update_motor_modes(
 def func_solve_constraints(model: ti.template(), state: ti.template(), params: ti.template(), i_e):
     """Motors by an active set, limits and contacts by PGS; returns the new qvel (local).
 
-    Needs state.mass and state.bias (C). Up to MOTOR_ROUNDS
+    Needs state.mass_matrix and state.qfrc_bias (C). Up to MOTOR_ROUNDS
     rounds: hold the unsaturated motors exactly (func_masked_system), PGS the remaining
     rows in the free DoFs, then update which motors saturate. The modes persist across
     steps, so a round usually suffices. Stores impulses for warm starting.
     """
     nd = ti.static(model.n_dofs)
-    state.dt_cache[i_e] = params.dt[None]
     func_motor_setup(model, state, params, i_e)
     v = ti.Vector.zero(F, nd)
     n_rows = 0
@@ -378,7 +377,6 @@ def func_solve_constraints(model: ti.template(), state: ti.template(), params: t
             ok, v_direct = func_direct_solve(model, state, params, i_e, n_rows)
             v = v_direct
         if not ok:
-            state.pgs_count[i_e] += 1
             v = func_pgs(model, state, params, i_e, n_rows)
         changed = func_update_motor_modes(model, state, params, i_e, n_rows, v)
         if changed == 0 or i_round == MOTOR_ROUNDS - 1:

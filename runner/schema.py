@@ -21,7 +21,9 @@ from ctrnn.settings import Settings as _CTRNNSettings
 from runner import config as _config
 from runner import config_sweep
 from runner.config import meta
-from runner.experiments import EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS, TABLES
+from runner.experiments import (
+    EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS, TABLES, ignored_keys,
+)  # fmt: skip
 from runner.genome import STRATEGIES
 from runner.schema_body import Physics
 from runner.schema_execution import Execution
@@ -528,22 +530,29 @@ def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -
 
 def table_warnings(path: str | Path, cfg: Config, overrides=()) -> list[str]:
     """One line per table that the file (or a --set) gives and ``cfg.experiment.kind``
-    does not read (``runner.experiments.TABLES``): it has no effect. None for a resolved
-    config (a run's config.toml holds every table)."""
+    does not read (``runner.experiments.TABLES``), and per key it gives that the kind
+    does not use (``runner.experiments.IGNORED``): it has no effect. None for a resolved
+    config (a run's config.toml holds every table and key)."""
     kind = cfg.experiment.kind
     reads = TABLES.get(kind)
     if cfg.experiment.resolved or reads is None:  # (a kind registered without its tables)
         return []
     raw, _ = _config.read_toml(path)
+    set_keys = {o.partition("=")[0].strip() for o in overrides if "." in o}
     given = {k for k, v in raw.items() if isinstance(v, dict)}
-    given |= {o.partition("=")[0].strip().split(".")[0] for o in overrides if "." in o}
+    given |= {k.split(".")[0] for k in set_keys}
     tables = [f.name for f in dataclasses.fields(Config) if f.init and f.name != "experiment"]
-    return [
+    lines = [
         f"{path}: warning: [{t}] has no effect on experiment.kind {kind!r} "
         f"(it reads {', '.join(f'[{r}]' for r in reads)})"
         for t in tables
         if t in given and t not in reads
     ]
+    for key, why in ignored_keys(kind, cfg).items():
+        table, _, name = key.partition(".")
+        if key in set_keys or name in (raw.get(table) or {}):
+            lines.append(f"{path}: warning: {key} has no effect on experiment.kind {kind!r} ({why})")
+    return lines
 
 
 def same_config(text: str, cfg: Config) -> bool:

@@ -1,23 +1,25 @@
 """Shared test fixtures: Taichi is initialised once per session on the CPU."""
 
 import pytest
-import taichi as ti
 
 import tests.bodies  # noqa: F401 (registers the test-only bodies)
-from runner.taichi_env import OFFLINE_CACHE_BYTES
+from tests import warm
 
 
 @pytest.fixture(scope="session", autouse=True)
-def taichi_cpu():
-    """Initialise Taichi once for the whole session (CPU, offline cache on)."""
-    ti.init(
-        arch=ti.cpu,
-        offline_cache=True,
-        offline_cache_max_size_of_files=OFFLINE_CACHE_BYTES,
-        random_seed=0,
-        log_level=ti.WARN,
-    )
+def taichi_cpu(request):
+    """Initialise Taichi once for the whole session, as ``cpg`` does
+    (``runner.taichi_env.init_taichi``: CPU, every core, the offline cache). When runner
+    tests that use them were collected, the shared evaluators are allocated first and their kernels
+    compiled in subprocesses meanwhile (``tests/warm.py``)."""
+    from runner.taichi_env import init_taichi
+
+    init_taichi(quiet=True)
+    if any(warm.uses_shared_kernels(item.nodeid) for item in request.session.items):
+        warm.allocate()
+        warm.start()
     yield
+    warm.wait()
 
 
 def _restore(sim) -> None:

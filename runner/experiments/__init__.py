@@ -62,6 +62,46 @@ TABLES: dict[str, tuple[str, ...]] = {
     "modulation": ("modulation",),  # the champions bring their own configs
     "feedback": EVOLUTION_TABLES + ("feedback",),
 }
+# Keys of a table a kind reads that this kind does not use (always, or when the
+# condition holds): a file or --set that gives one gets a warning line saying so
+# (runner.schema.table_warnings). key -> (condition on the Config, why).
+_NETWORK_ONLY = {
+    "ctrnn.net_steps": (None, "CTRNN steps per physics step: an episode setting"),
+    "ctrnn.bias_range": (
+        lambda cfg: not cfg.ctrnn.clip_bias,
+        "the biases come from Eq. 2; the range clips them only with ctrnn.clip_bias",
+    ),
+}
+IGNORED: dict[str, dict[str, tuple[Callable[[Any], bool] | None, str]]] = {
+    "fig1_initial_conditions": {
+        **_NETWORK_ONLY,
+        "ctrnn.noise_variance": (None, "Fig. 1 is noise-free; fig2_noise adds the noise"),
+    },
+    "fig2_noise": {
+        **_NETWORK_ONLY,
+        "ctrnn.noise_variance": (None, "fig2.variances gives the noise"),
+        "fig1.n_initial_states": (
+            None, "Fig. 2 runs the first fig2.runs_per_variance of Fig. 1's initial states"
+        ),
+    },
+    "oscillation_census": {
+        "ctrnn.net_steps": _NETWORK_ONLY["ctrnn.net_steps"],
+        "ctrnn.noise_variance": (None, "the census is noise-free"),
+        "ctrnn.tau_range": (None, "each census.settings entry gives its tau_range"),
+        "ctrnn.n_neurons": (None, "each census.settings entry gives its n_neurons"),
+    },
+}
+
+
+def ignored_keys(kind: str, cfg) -> dict[str, str]:
+    """The keys ``kind`` does not use under ``cfg``, with why (``IGNORED``)."""
+    return {
+        key: why
+        for key, (applies, why) in IGNORED.get(kind, {}).items()
+        if applies is None or applies(cfg)
+    }
+
+
 # Kinds that run episodes of a body (where a coef schedule acts).
 EPISODE_KINDS: tuple[str, ...] = EVOLUTION_KINDS + ("modulation",)
 

@@ -4,7 +4,19 @@ from __future__ import annotations
 
 import textwrap
 
+import warnings
+
 import pytest
+
+from tests import warm
+
+
+@pytest.fixture(scope="session", autouse=True)
+def warm_kernels():
+    """The shared episode kernels, compiled by the warm-up subprocesses: wait for them
+    before the first runner test (``tests/warm.py``)."""
+    for line in warm.wait():
+        warnings.warn(f"kernel warm-up failed (the tests compile for themselves): {line}")
 
 
 @pytest.fixture

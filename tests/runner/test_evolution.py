@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runner import genome
-from runner.episode import END_ERROR, END_HIGH, END_LOW, END_TIME, Evaluator
+from runner import genome, replay
+from runner.episode import END_ERROR, END_HIGH, END_LOW, END_TIME
 from runner.evolution import (
     CHECKPOINT,
     FAILED_ERRNO,
@@ -35,7 +35,7 @@ from runner.evolution import (
 from runner.experiments import table2
 from runner.progress import Progress
 from runner.rundir import RunDir
-from runner.schema import load_config
+from runner.schema import dump_config, load_config
 from runner.schema_modulation import CoefSchedule
 from tests.bodies import CPG
 from tests.runner.toy import toy
@@ -56,20 +56,10 @@ def _one_thread(text: str) -> str:
 
 @pytest.fixture(scope="module")
 def toy(tmp_path_factory):
-    """(config, evaluator): one Evaluator for the module (each capacity compiles anew).
-
-    A one-generation ``cpg run`` subprocess goes first: Taichi writes its offline cache
-    only when a process exits (a SIGKILLed one never does), so this run pays the cold
-    compilation once for the subprocesses below, and this process loads it if its compile
-    settings match.
-    """
-    tmp = tmp_path_factory.mktemp("toy")
-    (tmp / "warm.toml").write_text(_one_thread(TOY).replace("generations = 4", "generations = 1"))
-    warm = _cpg("run", str(tmp / "warm.toml"), "--out", str(tmp / "warm"), "--quiet", cwd=tmp)
-    _, err = warm.communicate(timeout=600)
-    assert warm.returncode == 0, err.decode()
-    cfg = toy_config(tmp)
-    return cfg, Evaluator(cfg, cfg.evolution.batch_bipeds)
+    """(config, evaluator): the session's toy evaluator (``tests/warm.py``: its kernel
+    was compiled by a warm-up subprocess and is loaded from the offline cache)."""
+    cfg = toy_config(tmp_path_factory.mktemp("toy"))
+    return cfg, replay.make_evaluator(cfg)
 
 
 def _networks(n: int, seed: int = 0):
@@ -375,15 +365,39 @@ def test_episode_keys_change_the_episodes(toy, tables):
     assert not (changed["errno"] != 0).all()
 
 
-def test_another_physics_table_of_the_same_body_needs_no_new_evaluator(toy):
+def _fresh_process(cfg, nets, index, tmp: Path) -> dict:
+    """``nets[index]`` evaluated by a new ``Evaluator(cfg)`` in a new process (its first
+    allocation: it loads the toy's cached kernel, ``tests/warm.py``)."""
+    w, tau, b, a = nets
+    np.savez(tmp / "nets.npz", w=w[index], tau=tau[index], b=b[index], a=a[index])
+    (tmp / "cfg.toml").write_text(dump_config(cfg))
+    code = (
+        "import sys, numpy as np, tests.bodies\n"
+        "from runner.taichi_env import init_taichi\n"
+        "from runner.schema import load_config\n"
+        "from runner.episode import Evaluator\n"
+        "init_taichi(quiet=True)\n"
+        "cfg = load_config('cfg.toml')\n"
+        "n = np.load('nets.npz')\n"
+        "r = Evaluator(cfg, cfg.evolution.batch_bipeds).evaluate(n['w'], n['tau'], n['b'], n['a'])\n"
+        "np.savez('out.npz', **r)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp, env=env, capture_output=True)
+    assert r.returncode == 0, r.stderr.decode()
+    with np.load(tmp / "out.npz") as data:
+        return {k: data[k] for k in data.files}
+
+
+def test_another_physics_table_of_the_same_body_needs_no_new_evaluator(toy, tmp_path):
     """configure() takes a heavier body into the compiled fields: the results equal a fresh
-    evaluator's, bit for bit."""
+    evaluator's (in a fresh process), bit for bit."""
     cfg, ev = toy
     heavy = _with(cfg, physics={"mass_scale": 2.0, "armature": 0.001})
     assert ev.accepts(heavy)
     nets = _networks(12, seed=6)
     reused = _under(ev, heavy, nets, np.arange(12))
-    fresh = _evaluate(Evaluator(heavy, ev.capacity), nets, np.arange(12))
+    fresh = _fresh_process(heavy, nets, np.arange(12), tmp_path)
     for key in ("distance", "ended", "steps"):
         np.testing.assert_array_equal(reused[key], fresh[key])
     base = _evaluate(ev, nets, np.arange(12))

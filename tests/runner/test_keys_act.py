@@ -3,7 +3,8 @@
 For each experiment kind, each key of each table that kind reads (``TABLES``, and
 ``[experiment]``) is changed, one at a time, in a small run of that kind through ``cpg
 run``. The change must change the run's results (``results.json``, every CSV table, the
-arrays of every ``.npz``), or the loader must refuse it (exit status 2, naming the key).
+arrays of every ``.npz``), or the loader must refuse it (exit status 2, naming the key), or
+warn that it has no effect on this kind (``runner.experiments.IGNORED``).
 A few keys, by design, change how or where a run is computed and never what: they are
 listed in ``NO_RESULT`` with the test that proves each of them.
 
@@ -52,7 +53,9 @@ height_hi = 1.1
 """
 NETWORK_TOY = """
 [ctrnn]
-n_neurons = 3
+n_neurons = 6
+tau_range = [0.5, 5.0]
+adaptation = "relax"
 [fig1]
 n_initial_states = 4
 transient = 5.0
@@ -61,10 +64,10 @@ search_seeds = 8
 search_starts = 2
 min_attractors = 1
 [fig2]
-variances = [0.0, 0.05]
+variances = [0.0, 0.1]
 runs_per_variance = 2
-transient = 5.0
-window = 10.0
+transient = 200.0
+window = 100.0
 [census]
 n_networks = 16
 n_initial_states = 2
@@ -88,13 +91,12 @@ SLOW_KINDS = tuple(BASES)
 # The changed value of keys whose default cannot be changed by rule (lists, tables, and
 # keys whose rule-made change is not valid in the toy), as a --set value.
 CHANGES = {
-    "experiment.sweep_zip": "[]",
+    "experiment.sweep_zip": '[["ctrnn.coef", "ctrnn.dt"]]',
     "experiment.profile": "walkable",
     "experiment.kind": None,  # the kind is the row itself
     "fig2.variances": "[0.0, 0.1]",
     "census.settings": "[{ n_neurons = 3, tau_range = [0.5, 2.0] }]",
     "ctrnn.tau_range": "[1.0, 3.0]",
-    "ctrnn.n_neurons": "3",  # refused for evolution kinds (one neuron per joint)
     "evolution.strategies": '["adaptive"]',
     "physics.biped": "chain3",
     "sensors.inputs": '["pitch", "pitch_rate"]',
@@ -104,6 +106,8 @@ CHANGES = {
     "feedback.tests": '["flat", "slope"]',
     "feedback.train": '"transition"',
     "fitness.target_speed": "0.5",
+    "fitness.height_lo": "0.7",
+    "fig2.period_tolerance": "0.001",
 }
 
 # Keys that never change what a run computes, by design, and the test that proves it.
@@ -119,6 +123,17 @@ NO_RESULT = {
     "execution.connect_timeout": "how long to wait for a scheduler (test_cluster)",
     "analysis.replay_frames": "the replay recording's frames (test_recording)",
     "analysis.snapshots": "the filmstrip figure (test_figures)",
+}
+
+
+# Keys that act on a kind only through a search whose first candidate the toy accepts.
+NO_RESULT_IN = {
+    "fig2_noise": {
+        "fig1.search_seeds": "how many candidates the Fig. 1 network search may try; it "
+        "stops at the first that qualifies (acts in the fig1_initial_conditions row)",
+        "fig1.min_attractors": "the Fig. 1 search's criterion (acts in the "
+        "fig1_initial_conditions row); the toy's first candidate meets either count",
+    },
 }
 
 
@@ -223,6 +238,8 @@ def test_the_matrix_covers_every_documented_key():
             assert change_for(key, raw) is not None, f"{kind}: {key} has no change"
     assert set(SLOW_KINDS) | {"modulation"} == set(TABLES)
     assert set(NO_RESULT) <= every and set(CHANGES) <= every
+    for kind, keys in NO_RESULT_IN.items():
+        assert set(keys) <= set(documented_keys(kind)), kind
 
 
 @pytest.mark.slow
@@ -238,11 +255,13 @@ def test_each_key_changes_the_results_or_is_refused(kind, tmp_path):
     idle = []
     for i, key in enumerate(documented_keys(kind)):
         value = change_for(key, raw)
-        if key in NO_RESULT or value is None:
+        if key in NO_RESULT or key in NO_RESULT_IN.get(kind, {}) or value is None:
             continue
         status, got, err = _run(tmp_path, kind, ["--set", f"{key}={value}"], f"k{i}")
-        if status == 2:
-            assert key in err, f"{key}={value} refused without naming the key: {err}"
-        elif status != 0 or got == base:
-            idle.append(f"{key}={value}" + (f" (exit {status})" if status else ""))
+        if status == 2 and key in err:
+            continue  # refused, naming the key
+        if status == 0 and f"warning: {key} has no effect" in err:
+            continue  # accepted with a warning that it does nothing here
+        if status != 0 or got == base:
+            idle.append(f"{key}={value}" + (f" (exit {status}: {err.strip()[-200:]})" if status else ""))
     assert not idle, f"{kind}: keys that changed nothing: {idle}"
