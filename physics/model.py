@@ -571,7 +571,7 @@ def build_model(
 
 
 # The keyword defaults of build_model, the one place they are written: the run config's
-# [physics] table (runner.schema_body) takes its defaults from here.
+# [physics] table (runner.config.schema_body) takes its defaults from here.
 BUILD_DEFAULTS = {
     name: p.default
     for name, p in inspect.signature(build_model).parameters.items()

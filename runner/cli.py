@@ -19,8 +19,11 @@ from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
-from runner import cluster_cli, cluster_slurm, cost, report, resume
-from runner import commands_see as see
+from runner import report, resume
+from runner.cluster import cli as cluster_cli
+from runner.cluster import slurm as cluster_slurm
+from runner.config import cost
+from runner.see import commands as see
 from runner.execute import EXIT_FAILED, EXIT_OK, EXIT_USAGE, execute, load_or_report, print_error
 from runner.experiments import EXPERIMENTS, resolve
 from runner.rundir import (
@@ -29,7 +32,7 @@ from runner.rundir import (
     default_path,
     set_data,
 )
-from runner.schema import dump_config
+from runner.config.schema import dump_config
 
 
 def _version() -> str:
@@ -229,7 +232,7 @@ COMMANDS: tuple[Command, ...] = (
         "re-simulate a saved champion and record it (.rrd)",
         "Re-run a champion of DIR/champions.npz under DIR/config.toml, or of a champion "
         "file, with the evaluation kernel (optionally with another mass scale, slope or "
-        "episode length); write its .rrd, trajectory .npz and gait.json (runner/gait.py: "
+        "episode length); write its .rrd, trajectory .npz and gait.json (runner/measure/gait.py: "
         "steps, alternation, gait class). Unchanged, the replayed fitness equals the "
         "recorded one bit for bit.",
         see._args_replay,
@@ -249,7 +252,7 @@ COMMANDS: tuple[Command, ...] = (
         "print the SLURM job script of a cluster file (dask-jobqueue)",
         "Print the job script that dask-jobqueue would submit (sbatch) for one job of "
         "FILE's [slurm] table: worker processes of one thread with --preload "
-        "runner.cluster_worker and the shared Taichi cache. Needs no SLURM (docs/cluster.md).",
+        "runner.cluster.worker and the shared Taichi cache. Needs no SLURM (docs/cluster.md).",
         cluster_slurm._args_cluster_script,
         cluster_slurm.cmd_cluster_script,
     ),

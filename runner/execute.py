@@ -12,10 +12,10 @@ import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
 
-from runner.config import ConfigError
+from runner.config.loader import ConfigError
 from runner.progress import Progress
 from runner.rundir import CONFIG, MANIFEST, RESULTS, RunDir, new_manifest, now_iso
-from runner.schema import Config, dump_config, load_config, table_warnings
+from runner.config.schema import Config, dump_config, load_config, table_warnings
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -74,7 +74,7 @@ def execute(
         if not isinstance(results, Mapping):
             raise TypeError(f"experiment returned {type(results).__name__}, expected a dict")
         rundir.write_json(RESULTS, results)
-        from runner.recorders import record_after_run  # rerun loads only when needed
+        from runner.see.recorders import record_after_run  # rerun loads only when needed
 
         record_after_run(rundir, progress)
     except KeyboardInterrupt:

@@ -34,7 +34,7 @@ SIZE_KEYS = frozenset({"evolution.runs", "evolution.population", "evolution.gene
 NEUTRAL_KEYS = frozenset({"experiment.threads", "experiment.name"})
 WALKER_NOTE = (
     "a walker ran the whole episode inside the height band, with alternating steps "
-    "(runner/gait.py), and walked >= {d:g} m"
+    "(runner/measure/gait.py), and walked >= {d:g} m"
 )
 
 
@@ -65,7 +65,7 @@ class Run:
     def overrides(self) -> list[tuple[str, str]]:
         """(dotted key, value as written) of its ``--set``: the manifest's data (kept by
         ``cpg resume``), or, for a run from before it was stored, parsed from argv."""
-        from runner.config import _toml_value
+        from runner.config.loader import _toml_value
 
         def written(v) -> str:  # as typed after --set KEY= (a bare word for a string)
             return v if isinstance(v, str) else _toml_value(v)
@@ -82,7 +82,7 @@ class Run:
     @property
     def profile(self) -> str:
         """The profile its config was run under (``experiment.profile``), or ""."""
-        from runner.config import ConfigError, read_toml
+        from runner.config.loader import ConfigError, read_toml
 
         path = self.path / "config.toml"
         try:

@@ -1,7 +1,7 @@
 """``cpg resume DIR``: continue an interrupted run from its checkpoint.
 
 The run directory holds the resolved ``config.toml`` and, for experiments that
-checkpoint (the evolution, ``runner.evolution``), ``checkpoint.npz`` written
+checkpoint (the evolution, ``runner.evolution.evolve``), ``checkpoint.npz`` written
 atomically after every generation. Resuming loads that config unchanged and runs the
 experiment again in the same directory; the experiment continues from the checkpoint,
 so the results are bit-identical to an uninterrupted run; a run killed before its
@@ -17,12 +17,12 @@ import contextlib
 import json
 from pathlib import Path
 
-from runner import cluster_cli
+from runner.cluster import cli as cluster_cli
 from runner.rundir import CONFIG, MANIFEST, RESULTS, RunDir
 
-CHECKPOINT = "checkpoint.npz"  # keep equal to runner.evolution.CHECKPOINT
+CHECKPOINT = "checkpoint.npz"  # keep equal to runner.evolution.evolve.CHECKPOINT
 # Where checkpoints are: a point's (the top unswept, points/<label>/ swept), or its runs'
-# when they ran on Dask (runs/<name>/, runner.evolution_runs).
+# when they ran on Dask (runs/<name>/, runner.evolution.runs).
 CHECKPOINTS = [
     f"{point}{run}{CHECKPOINT}" for point in ("", "points/*/") for run in ("", "runs/*/")
 ]
@@ -81,7 +81,7 @@ def _resume(args: argparse.Namespace, stack: contextlib.ExitStack) -> int:
         return run.EXIT_FAILED
     rundir = RunDir(path)
     if args.remeasure:
-        # A sweep point with results.json counts as done (runner.sweep): drop them, so
+        # A sweep point with results.json counts as done (runner.evolution.sweep): drop them, so
         # every point's champions are measured again from its final checkpoint.
         for done in [path / RESULTS, *path.glob(f"points/*/{RESULTS}")]:
             done.unlink(missing_ok=True)

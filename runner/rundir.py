@@ -306,7 +306,7 @@ def new_manifest(
 def set_data(sets: Sequence[str]) -> list[dict]:
     """``--set key=value`` strings as ``[{"key": dotted, "value": value}]`` (TOML values
     parsed; the loader has already refused malformed ones)."""
-    from runner.config import parse_override
+    from runner.config.loader import parse_override
 
     out = []
     for text in sets:

@@ -101,7 +101,7 @@ def census(path: str | Path) -> list[dict]:
 
 
 # ---------------------------------------------------------------------------
-# Evolution studies (runner.evolution: generations.csv, champions.npz).
+# Evolution studies (runner.evolution.evolve: generations.csv, champions.npz).
 
 GENERATIONS_CSV = "generations.csv"
 CHAMPIONS = "champions.npz"

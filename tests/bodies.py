@@ -7,7 +7,7 @@ because ``register_body`` records it).
 time, so the runner tests evolve it. ``chain3``: the same with 3 links (another structure).
 """
 
-from runner.schema_body import Body, register_body
+from runner.config.schema_body import Body, register_body
 
 CHAIN = Body(
     "chain", 2, "test-only: 2 hinged links on a welded anchor (compiles fast)",

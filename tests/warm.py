@@ -53,7 +53,7 @@ def uses_shared_kernels(nodeid: str) -> bool:
 
 def toy_config():
     """The config every toy of ``tests/runner/toy.py`` shares the kernel of."""
-    from runner.schema import load_config
+    from runner.config.schema import load_config
     from tests.runner.toy import toy
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -63,10 +63,10 @@ def toy_config():
 
 
 def allocate(toy_only: bool = False) -> list:
-    """The shared evaluators (``runner.replay.make_evaluator``'s, so every test that asks
+    """The shared evaluators (``runner.see.replay.make_evaluator``'s, so every test that asks
     for one of their body and capacity gets them), allocated in a fixed order."""
     import tests.bodies  # noqa: F401 (the chain body)
-    from runner import replay
+    from runner.see import replay
 
     evaluators = [replay.make_evaluator(toy_config())]
     if not toy_only:

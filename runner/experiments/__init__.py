@@ -2,7 +2,7 @@
 
 An experiment is a function ``run(config, rundir, progress) -> dict``:
 
-- ``config``: the validated ``runner.schema.Config``;
+- ``config``: the validated ``runner.config.schema.Config``;
 - ``rundir``: the ``runner.rundir.RunDir`` to write its data into (atomic
   ``write_npz``/``write_csv``/``write_json``/``write_text``);
 - ``progress``: the ``runner.progress.Progress`` reporter; each
@@ -16,7 +16,7 @@ The CLI writes ``config.toml`` and ``manifest.json`` before calling it, and
 Entries are ``"module:function"`` strings, imported only when that kind runs,
 so a broken or slow-to-import experiment does not affect the others; a
 callable is accepted too (tests register one with ``monkeypatch.setitem``).
-The keys are the valid choices of ``experiment.kind`` (``runner.schema``).
+The keys are the valid choices of ``experiment.kind`` (``runner.config.schema``).
 """
 
 from __future__ import annotations
@@ -38,16 +38,16 @@ EXPERIMENTS: dict[str, str | Experiment] = {
     "feedback": "runner.experiments.feedback:run",
 }
 
-# Kinds that take a sweep (a list of values where one is expected; runner.config_sweep):
-# they run every point (runner.sweep). The others run one configuration.
+# Kinds that take a sweep (a list of values where one is expected; runner.config.sweep):
+# they run every point (runner.evolution.sweep). The others run one configuration.
 SWEEP_KINDS: tuple[str, ...] = ("paper_evolution", "walkers_screen")
 # Kinds that evolve controllers for a body: one CTRNN neuron per actuated joint.
 EVOLUTION_KINDS: tuple[str, ...] = (
     "table2_strategies", "paper_evolution", "walkers_screen", "feedback",
 )  # fmt: skip
 # The config tables each kind reads (besides [experiment]); a file's other tables have no
-# effect on it, and loading says so (runner.schema.table_warnings).
-# [execution] says where the GA runs are computed (runner/cluster.py).
+# effect on it, and loading says so (runner.config.schema.table_warnings).
+# [execution] says where the GA runs are computed (runner/cluster/client.py).
 EVOLUTION_TABLES = (
     "ctrnn", "census", "physics", "evolution", "fitness", "coupling", "analysis", "sensors",
     "execution",
@@ -64,7 +64,7 @@ TABLES: dict[str, tuple[str, ...]] = {
 }
 # Keys of a table a kind reads that this kind does not use (always, or when the
 # condition holds): a file or --set that gives one gets a warning line saying so
-# (runner.schema.table_warnings). key -> (condition on the Config, why).
+# (runner.config.schema.table_warnings). key -> (condition on the Config, why).
 _NETWORK_ONLY = {
     "ctrnn.net_steps": (None, "CTRNN steps per physics step: an episode setting"),
     "ctrnn.bias_range": (
@@ -83,6 +83,13 @@ IGNORED: dict[str, dict[str, tuple[Callable[[Any], bool] | None, str]]] = {
         "fig1.n_initial_states": (
             None, "Fig. 2 runs the first fig2.runs_per_variance of Fig. 1's initial states"
         ),
+    },
+    "feedback": {
+        key: (
+            lambda cfg: "surface" not in cfg.feedback.controllers,
+            "only the 'surface' controller of feedback.controllers has a surface-driven coef",
+        )
+        for key in ("sensors.coef_slope_gain", "sensors.evolve_coef_gain")
     },
     "oscillation_census": {
         "ctrnn.net_steps": _NETWORK_ONLY["ctrnn.net_steps"],

@@ -1,7 +1,7 @@
 """Closed loop against open loop: sensory feedback into the CPG (beyond the paper, Sect. 8).
 
 ``experiment.kind = "feedback"`` evolves one set of runs per controller of
-``feedback.controllers`` (``runner.schema_sensors``), each on ``feedback.train`` ground:
+``feedback.controllers`` (``runner.config.schema_sensors``), each on ``feedback.train`` ground:
 
 - ``open_loop``: the paper's networks, no input (I = 0);
 - ``sensory``: the file's ``[sensors]`` inputs (foot contacts, pitch, pitch rate, slope)
@@ -16,7 +16,7 @@ is tested, with the fused kernel, under each condition of ``feedback.tests``: fl
 the flat-to-slope transition (``physics.transition_x``), the slope everywhere
 (``feedback.slope_deg``) and every mass x2 and x5 on flat ground. Per condition: the
 distance (the evolution's fitness), how the episode ended and the champion's gait class
-(``runner.gait``, from its replayed frames).
+(``runner.measure.gait``, from its replayed frames).
 
 Written: ``tables/feedback.csv|md`` (controller x condition: distance mean +- sd, walkers,
 falls), ``tables/feedback_tests.md`` (per condition, each closed-loop controller against
@@ -32,12 +32,15 @@ import dataclasses
 
 import numpy as np
 
-from runner import cluster, gait, replay, sweep
-from runner.episode import END_NAMES, END_TIME
-from runner.evolution import Evolution, expand_runs
+from runner.cluster import client as cluster
+from runner.measure import gait
+from runner.see import replay
+from runner.evolution import sweep
+from runner.evolution.episode import END_NAMES, END_TIME
+from runner.evolution.evolve import Evolution, expand_runs
 from runner.rundir import RESULTS, RunDir
-from runner.schema_sensors import controller_sensors
-from runner.stats import mann_whitney_u
+from runner.config.schema_sensors import controller_sensors
+from runner.measure.stats import mann_whitney_u
 
 REPLAYS = "replays"
 TRANSITION = "transition"
@@ -49,7 +52,7 @@ def run(cfg, rundir, progress) -> dict:
     def run_point(point, progress) -> dict:
         return evolve_and_test(point, progress)
 
-    # The runs of every unfinished controller on Dask first ([execution]; runner.cluster).
+    # The runs of every unfinished controller on Dask first ([execution]; runner.cluster.client).
     todo = [p for p in points if not (p.rundir.path / RESULTS).is_file()]
     cluster.evolve(rundir, [(p.cfg, p.rundir) for p in todo], progress)
     done = sweep.run(cfg, rundir, progress, run_point, all_points=points)
@@ -87,7 +90,7 @@ def controller_points(cfg, rundir) -> list[sweep.Point]:
 
 
 def condition_config(cfg, condition: str):
-    """``cfg`` under test condition ``condition`` (``runner.schema_sensors.CONDITIONS``)."""
+    """``cfg`` under test condition ``condition`` (``runner.config.schema_sensors.CONDITIONS``)."""
     p, slope = cfg.physics, cfg.feedback.slope_deg
     changes = {
         "flat": dict(ground="plane", slope_deg=0.0),
@@ -232,7 +235,7 @@ def write_tables(rundir, cfg, rows, summary, tests) -> None:
 def draw(rundir, cfg, rows) -> None:
     """``figures/feedback_distance``: every champion's distance, by condition (groups) and
     controller (colours), with each cell's median."""
-    from runner.plotting import plt, save
+    from runner.see.plotting import plt, save
 
     f = cfg.feedback
     fig, ax = plt.subplots(figsize=(1.6 + 1.5 * len(f.tests), 3.6))
@@ -254,7 +257,7 @@ def draw(rundir, cfg, rows) -> None:
 
 def record_best(rundir, point, rows: list[dict]) -> None:
     """The controller's best champion on the transition terrain, recorded."""
-    from runner import recording
+    from runner.see import recording
 
     cells = [r for r in rows if r["condition"] == TRANSITION]
     if not cells:

@@ -5,8 +5,8 @@ is started from ``fig1.n_initial_states`` random states, once center-crossing
 (fixed biases, Eq. 2) and once adaptive (the same Eq. 2 biases as the start,
 then Eq. 3/4 in run time). After ``fig1.transient`` network time units, the
 ``fig1.window`` that follows classifies each trajectory as a fixed point or an
-oscillation (``runner.analysis.classify``) and groups the trajectories by
-attractor (``runner.analysis.count_attractors``).
+oscillation (``runner.measure.analysis.classify``) and groups the trajectories by
+attractor (``runner.measure.analysis.count_attractors``).
 
 The paper: the center-crossing network lands in different attractors depending
 on the start, mostly fixed points; the adaptive one reaches the same limit
@@ -22,9 +22,10 @@ from __future__ import annotations
 import numpy as np
 
 import ctrnn
-from runner import analysis, figures
+from runner.measure import analysis
+from runner.see import figures
 from runner.experiments import networks
-from runner.schema import Config, steps
+from runner.config.schema import Config, steps
 
 VARIANTS = ("center_crossing", "adaptive")
 

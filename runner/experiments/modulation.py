@@ -13,7 +13,7 @@ with the fused kernel, 16 s by default, under:
   (``settle_steps``: steps until every later step period of that segment stays within
   ``modulation.settle_tolerance`` of the segment's steady period, the median of its
   second half; ``tables/schedules.md``); whether it stays a walker over the whole
-  episode (``runner.gait``); its recording ``replays/<champion>__<schedule>.rrd``; and,
+  episode (``runner.measure.gait``); its recording ``replays/<champion>__<schedule>.rrd``; and,
   for ``modulation.strip``, the time strip of its first change
   (``figures/transition_<champion>``: node outputs, steps, COM speed and coef).
 
@@ -27,11 +27,13 @@ import dataclasses
 
 import numpy as np
 
-from runner import analysis, gait, replay
-from runner.evolution import score, segment_walked
-from runner.evolution import segments as segments_of
-from runner.schema import steps as steps_of
-from runner.schema_modulation import CoefSchedule, constant, resolve_path
+from runner.measure import analysis
+from runner.measure import gait
+from runner.see import replay
+from runner.evolution.evolve import score, segment_walked
+from runner.evolution.evolve import segments as segments_of
+from runner.config.schema import steps as steps_of
+from runner.config.schema_modulation import CoefSchedule, constant, resolve_path
 
 MIN_WINDOW_S = 1.0  # s: a shorter window (a fall soon after a change) gives no numbers
 
@@ -191,7 +193,7 @@ def settle_steps(steps, start: int, end: int, tolerance: float) -> int | None:
 
 
 def _record(rundir, name, schedule, model, traj, cfg, row) -> None:
-    from runner import recording
+    from runner.see import recording
 
     rrd = rundir.file(f"replays/{name}__{schedule}.rrd")
     text = (
@@ -326,7 +328,7 @@ def write_tables(rundir, cfg, constants: list[dict], schedules: list[dict]) -> N
 def draw_vs_coef(rundir, constants: list[dict]) -> None:
     """Cadence, speed and hip period against a constant coef, one line per champion
     (filled markers: walker at that coef)."""
-    from runner.plotting import plt, save
+    from runner.see.plotting import plt, save
 
     keys = (
         ("cadence_per_min", "cadence (steps/min)"),
@@ -359,7 +361,7 @@ def draw_vs_coef(rundir, constants: list[dict]) -> None:
 def draw_transition(rundir, name, cfg, model, traj, schedule: CoefSchedule, row) -> None:
     """Node outputs, steps per foot, and COM speed with coef, around the schedule's first
     change (from 3 s before it to 5 s after)."""
-    from runner.plotting import plt, save
+    from runner.see.plotting import plt, save
 
     dt = cfg.physics.dt
     change = schedule.times[1] if len(schedule.times) > 1 else 0.0

@@ -2,10 +2,10 @@
 
 One kind, ``paper_evolution``, for every experiment file of them (``analysis.claim``
 names the claim: fig6, fig7, fig8, fig9, fig10, mass). Per sweep point
-(``runner.sweep``; an unswept config is one point):
+(``runner.evolution.sweep``; an unswept config is one point):
 
-1. the evolution of ``runner.evolution`` (strategies x runs, checkpointed, resumable);
-2. every run's champion is evaluated again by the same kernel (``runner.replay.evaluate``):
+1. the evolution of ``runner.evolution.evolve`` (strategies x runs, checkpointed, resumable);
+2. every run's champion is evaluated again by the same kernel (``runner.see.replay.evaluate``):
    how its episode ended, the distance, and whether it is a *stable walker* (it ran all
    of ``fitness.episode`` inside the height band and walked at least
    ``analysis.walker_distance``);
@@ -13,13 +13,13 @@ names the claim: fig6, fig7, fig8, fig9, fig10, mass). Per sweep point
    the body, so its activations in the episode do not depend on it) for the warm-up and
    the episode, float64 (``ctrnn.simulate_reference``); over the episode's iterations,
    the hip nodes' and the knee nodes' dominant period (the peak of their summed power
-   spectra, ``runner.analysis.rhythm``; cycle detection as a cross-check), in network
+   spectra, ``runner.measure.analysis.rhythm``; cycle detection as a cross-check), in network
    iterations (one per physics step of ``physics.dt``) and as a frequency in Hz;
 4. with ``analysis.replay_frames``, the point's best champion is replayed frame by frame
-   (``runner.replay.replay``) into ``replays/<point>-<champion>.rrd`` and ``.npz``; the
+   (``runner.see.replay.replay``) into ``replays/<point>-<champion>.rrd`` and ``.npz``; the
    body's own cycle is the cycle-detection period of its left hip angle.
 
-Then, from the saved data: the top ``generations.csv`` of a sweep (``runner.sweep``),
+Then, from the saved data: the top ``generations.csv`` of a sweep (``runner.evolution.sweep``),
 ``tables/points.csv|md`` (a row per point and strategy), ``tables/champions.csv``, the
 figures of ``cpg figures`` (Fig. 10 for a coef sweep, Fig. 9 from the replays of two or
 more coef values, gait filmstrips) plus ``cycle_<replay>`` (a filmstrip through one gait
@@ -32,23 +32,16 @@ from __future__ import annotations
 import numpy as np
 
 import ctrnn
-from runner import (
-    analysis,
-    cluster,
-    figures,
-    figures_evolution,
-    gait,
-    genome,
-    replay,
-    saved,
-    sweep,
-    trajectory,
-)
-from runner.config_sweep import dirname
-from runner.episode import END_NAMES
-from runner.evolution import Evolution, expand_runs
+from runner import saved
+from runner.cluster import client as cluster
+from runner.evolution import genome, sweep
+from runner.measure import analysis, gait
+from runner.see import figures, figures_evolution, replay, trajectory
+from runner.config.sweep import dirname
+from runner.evolution.episode import END_NAMES
+from runner.evolution.evolve import Evolution, expand_runs
 from runner.experiments import networks, table2
-from runner.schema_modulation import coef_label
+from runner.config.schema_modulation import coef_label
 
 REPLAYS = "replays"
 
@@ -59,7 +52,7 @@ def run(cfg, rundir, progress) -> dict:
     def run_point(point, progress) -> dict:
         return evolve_and_measure(point, rundir, progress, names)
 
-    # The runs of every unfinished point on Dask first ([execution]; runner.cluster).
+    # The runs of every unfinished point on Dask first ([execution]; runner.cluster.client).
     cluster.evolve(rundir, [(p.cfg, p.rundir) for p in sweep.todo(cfg, rundir)], progress)
     done = sweep.run(cfg, rundir, progress, run_point)
     sweep.merge_generations(cfg, rundir, done)
@@ -133,9 +126,9 @@ def champion_measures(cfg, run_dir, run_spec, evaluator) -> dict:
 
 
 def _groups(model) -> dict[str, list[int]]:
-    """Hip and knee nodes (``runner.recording.node_groups``); a body without hips (the
+    """Hip and knee nodes (``runner.see.recording.node_groups``); a body without hips (the
     test chain) has all its nodes as "hip" and none as "knee"."""
-    from runner.recording import node_groups
+    from runner.see.recording import node_groups
 
     g = node_groups(model)
     if not g["hip"]:
@@ -266,7 +259,7 @@ def write_tables(rundir, cfg, results: list[dict]) -> list[dict]:
         f"{evo.runs} runs x {evo.population} individuals x {evo.generations} generations per "
         f"point and strategy; fitness = {fitness}, "
         "mean ± sd over runs at the last generation. Gait classes of the runs' champions "
-        "(runner.gait): walkers ran the whole episode in the height band with "
+        "(runner.measure.gait): walkers ran the whole episode in the height band with "
         f">= {cfg.analysis.walker_steps} alternating steps and walked >= "
         f"{cfg.analysis.walker_distance:g} m; shufflers stayed in the band short of that; "
         "lungers and fallers left it (>= or < "

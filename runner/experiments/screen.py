@@ -2,7 +2,7 @@
 
 ``experiment.kind = "walkers_screen"`` runs a ``paper_evolution`` sweep
 (``runner.experiments.paper``: per point, short GA runs, every champion replayed and its
-gait classified by ``runner.gait``) over the keys of a fractional factorial design, given
+gait classified by ``runner.measure.gait``) over the keys of a fractional factorial design, given
 as one ``experiment.sweep_zip`` group of equally long lists (a row per design point). Then:
 
 - per point: best fitness (mean over runs), the fraction of runs whose champion is a
@@ -155,7 +155,7 @@ def write_effects(rundir, cfg, rows: list[dict], effects: list[dict]) -> None:
 
 def draw_effects(rundir, effects: list[dict]) -> None:
     """One panel per response: each key's level means, joined (a main-effects plot)."""
-    from runner.plotting import plt, save
+    from runner.see.plotting import plt, save
 
     if not effects:
         return

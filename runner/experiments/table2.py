@@ -1,14 +1,14 @@
 """Table 2 and Fig. 5: random vs center-crossing vs adaptive CTRNNs (Sect. 7.1).
 
-Runs the evolution (``runner.evolution``: strategies x runs, population, generations
+Runs the evolution (``runner.evolution.evolve``: strategies x runs, population, generations
 from ``[evolution]``) and writes, from the saved history only:
 
 - ``tables/table2.csv`` / ``tables/table2.md``: per strategy, mean and sample standard
   deviation over runs of the best and of the average population fitness at the last
   generation, next to the paper's Table 2; the fraction of oscillating networks at the
-  first and last generation; pairwise two-sided Mann-Whitney U tests (``runner.stats``);
+  first and last generation; pairwise two-sided Mann-Whitney U tests (``runner.measure.stats``);
 - ``tables/fig5.csv``: per generation, the mean over runs of the best and of the average
-  fitness (the paper's Fig. 5), and ``figures/fig5.png`` (``runner.figures_evolution``,
+  fitness (the paper's Fig. 5), and ``figures/fig5.png`` (``runner.see.figures_evolution``,
   from the saved ``generations.csv``);
 - ``results.json``: {"strategies": {name: {"runs", "best_mean", "best_std",
   "average_mean", "average_std", ...}}, "paper": ..., "tests": ...}.
@@ -20,9 +20,12 @@ import itertools
 
 import numpy as np
 
-from runner import cluster, figures_evolution, saved, stats
-from runner.evolution import HISTORY_COLUMNS, Evolution
-from runner.schema_modulation import coef_label
+from runner import saved
+from runner.cluster import client as cluster
+from runner.see import figures_evolution
+from runner.measure import stats
+from runner.evolution.evolve import HISTORY_COLUMNS, Evolution
+from runner.config.schema_modulation import coef_label
 
 PAPER = {  # Table 2: mean and standard deviation over 50 runs at generation 120
     "random": {"best": (1.538, 0.498), "average": (1.282, 0.436)},
@@ -152,10 +155,10 @@ def fig5_data(evolution: Evolution) -> dict[str, np.ndarray]:
 
 
 def run(cfg, rundir, progress) -> dict:
-    from runner import replay
+    from runner.see import replay
 
     cluster.evolve(rundir, [(cfg, rundir)], progress)  # the runs on Dask ([execution])
-    # The process's evaluator (runner.replay, as paper_evolution's): loading the episode
+    # The process's evaluator (runner.see.replay, as paper_evolution's): loading the episode
     # kernel (seconds, even from the offline cache) is paid once per process.
     evolution = Evolution(cfg, rundir, progress, evaluator=replay.make_evaluator(cfg))
     evolution.run()
@@ -164,8 +167,8 @@ def run(cfg, rundir, progress) -> dict:
 
 def champion_gaits(evolution: Evolution, progress) -> dict[str, list[dict]]:
     """Per strategy, every run's champion replayed and its gait classified
-    (``runner.gait``), in run order."""
-    from runner import replay
+    (``runner.measure.gait``), in run order."""
+    from runner.see import replay
 
     out: dict[str, list[dict]] = {}
     with progress.phase("champions' gaits"):
@@ -179,7 +182,7 @@ def champion_gaits(evolution: Evolution, progress) -> dict[str, list[dict]]:
 def report(rundir, evolution: Evolution, progress) -> dict:
     """Tables, Fig. 5 and the content of results.json, from the history (and the
     champions' gaits, from one replayed episode each)."""
-    from runner import gait
+    from runner.measure import gait
 
     summary = summarise(evolution)
     for strategy, gaits in champion_gaits(evolution, progress).items():

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from runner import recording
+from runner.see import recording
 
 
 def synthetic_walk(model, n_steps: int = 200, dt: float = 0.01, speed: float = 0.5):

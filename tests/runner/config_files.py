@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from runner.config import ConfigError
-from runner.schema import load_config
+from runner.config.loader import ConfigError
+from runner.config.schema import load_config
 
 
 def errors(path: str, overrides=()) -> list[str]:

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from runner import analysis
+from runner.measure import analysis
 
 DT = 0.1
 

@@ -3,7 +3,7 @@
 
 Each file is a champion's decoded network plus the resolved config it evolved under
 (``cpg champion``); replayed by the evaluation kernel, its gait class must be the
-committed one, a walker for every ``*_walker.toml`` (``runner.gait``: 8 s in the height
+committed one, a walker for every ``*_walker.toml`` (``runner.measure.gait``: 8 s in the height
 band, >= 6 alternating steps, >= 2 m), and its fitness the committed one. A change of
 the physics, the network or the episode that breaks walking fails here. The simple-biped
 champions share one compiled kernel (a few minutes cold, then the offline cache); the
@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runner import replay
-from runner.episode import END_LOW, END_TIME
+from runner.see import replay
+from runner.evolution.episode import END_LOW, END_TIME
 
 CHAMPIONS = sorted(
     (Path(__file__).resolve().parents[2] / "experiments" / "champions").glob("*.toml")

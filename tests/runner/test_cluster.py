@@ -1,7 +1,7 @@
-"""GA runs as Dask tasks (runner.cluster): bit-identical to the in-process evolution.
+"""GA runs as Dask tasks (runner.cluster.client): bit-identical to the in-process evolution.
 
 One ``LocalCluster`` of 2 workers for the module, opened as ``--scheduler local:2`` opens
-it (``runner.cluster.open_session``), and reached by the runs through its address
+it (``runner.cluster.client.open_session``), and reached by the runs through its address
 (``--scheduler tcp://127.0.0.1:PORT``). Each worker process loads the toy's episode
 kernel once (seconds, from the offline cache); the runs are the toy of
 ``tests/runner/toy.py`` with 40 generations, so that a worker can be killed and a client
@@ -25,13 +25,16 @@ import numpy as np
 import psutil
 import pytest
 
-from runner import cli, cluster, cluster_worker, evolution_runs
-from runner.evolution import CHECKPOINT, Evolution
-from runner.evolution_runs import RUNS
+from runner import cli
+from runner.cluster import client as cluster
+from runner.cluster import worker as cluster_worker
+from runner.evolution import runs as evolution_runs
+from runner.evolution.evolve import CHECKPOINT, Evolution
+from runner.evolution.runs import RUNS
 from runner.progress import Progress
 from runner.rundir import RunDir
-from runner.schema import load_config
-from runner.schema_execution import Execution
+from runner.config.schema import load_config
+from runner.config.schema_execution import Execution
 from tests.runner.test_evolution import _checkpoint_generation
 from tests.runner.toy import toy
 
@@ -281,7 +284,7 @@ def test_a_worker_running_other_code_is_refused(workers, tmp_path, capsys, monke
 def test_an_in_process_checkpoint_continues_on_the_cluster(workers, reference, tmp_path):
     """A batched checkpoint (an in-process run interrupted at generation 3) is split into
     per-run checkpoints and the workers go on from there."""
-    from runner import replay
+    from runner.see import replay
 
     toy_file, ref = reference
     cfg = load_config(toy_file)
@@ -350,7 +353,7 @@ def test_cluster_script_prints_the_job_script(tmp_path, capsys):
                  "export TI_OFFLINE_CACHE_FILE_PATH=/shared/cpg-biped/taichi-cache",
                  "/shared/cpg-biped/.venv/bin/python -m distributed.cli.dask_worker "
                  "tcp://10.1.2.3:8786", "--nthreads 1", "--nworkers 32",
-                 "--preload runner.cluster_worker"):  # fmt: skip
+                 "--preload runner.cluster.worker"):  # fmt: skip
         assert part in script, part
     assert cli.main(["cluster-script", str(SLURM), "-o", str(tmp_path / "job.sh")]) == 0
     assert (tmp_path / "job.sh").read_text() == script.replace("tcp://10.1.2.3", "tcp://SCHEDULER")

@@ -8,10 +8,10 @@ import typing
 
 import pytest
 
-from runner import config as cfgmod
-from runner.config import ConfigError, meta
+from runner.config import loader as cfgmod
+from runner.config.loader import ConfigError, meta
 from runner.experiments import EXPERIMENTS
-from runner.schema import CTRNN, Config, Experiment, dump_config, load_config
+from runner.config.schema import CTRNN, Config, Experiment, dump_config, load_config
 from tests.runner.config_files import errors
 
 HEAD = '[experiment]\nkind = "fig1_initial_conditions"\n'

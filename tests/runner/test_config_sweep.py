@@ -1,11 +1,11 @@
-"""Sweeps in the config: a list where one value is expected (runner.config_sweep)."""
+"""Sweeps in the config: a list where one value is expected (runner.config.sweep)."""
 
 from __future__ import annotations
 
 import textwrap
 
-from runner.config_sweep import label_value
-from runner.schema import dump_config, load_config, sweep_points
+from runner.config.sweep import label_value
+from runner.config.schema import dump_config, load_config, sweep_points
 from tests.runner.config_files import errors
 
 HEAD = '[experiment]\nkind = "paper_evolution"\n'

@@ -1,4 +1,4 @@
-"""runner.cost: a run's biped-steps and memory estimated before it starts; a run that
+"""runner.config.cost: a run's biped-steps and memory estimated before it starts; a run that
 cannot fit is refused (exit 2, nothing written), naming the file and the key."""
 
 from __future__ import annotations
@@ -7,8 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from runner import cli, cost
-from runner.schema import load_config
+from runner import cli
+from runner.config import cost
+from runner.config.schema import load_config
 
 ROOT = Path(__file__).resolve().parents[2]
 QUICK = ROOT / "experiments" / "walker_quick.toml"

@@ -21,9 +21,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runner import genome, replay
-from runner.episode import END_ERROR, END_HIGH, END_LOW, END_TIME
-from runner.evolution import (
+from runner.evolution import genome
+from runner.see import replay
+from runner.evolution.episode import END_ERROR, END_HIGH, END_LOW, END_TIME
+from runner.evolution.evolve import (
     CHECKPOINT,
     FAILED_ERRNO,
     HISTORY_COLUMNS,
@@ -35,8 +36,8 @@ from runner.evolution import (
 from runner.experiments import table2
 from runner.progress import Progress
 from runner.rundir import RunDir
-from runner.schema import dump_config, load_config
-from runner.schema_modulation import CoefSchedule
+from runner.config.schema import dump_config, load_config
+from runner.config.schema_modulation import CoefSchedule
 from tests.bodies import CPG
 from tests.runner.toy import toy
 
@@ -316,7 +317,7 @@ def _under(ev, cfg, nets, index):
 def test_launch_length_does_not_change_results(toy, monkeypatch):
     """An episode cut into launches of 7 steps equals one of 100-step launches, bit for bit
     (the state between launches lives in the fields)."""
-    from runner import episode
+    from runner.evolution import episode
 
     _, ev = toy
     nets = _networks(24, seed=3)
@@ -374,8 +375,8 @@ def _fresh_process(cfg, nets, index, tmp: Path) -> dict:
     code = (
         "import sys, numpy as np, tests.bodies\n"
         "from runner.taichi_env import init_taichi\n"
-        "from runner.schema import load_config\n"
-        "from runner.episode import Evaluator\n"
+        "from runner.config.schema import load_config\n"
+        "from runner.evolution.episode import Evaluator\n"
         "init_taichi(quiet=True)\n"
         "cfg = load_config('cfg.toml')\n"
         "n = np.load('nets.npz')\n"

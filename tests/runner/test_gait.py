@@ -1,4 +1,4 @@
-"""runner.gait (walker / shuffler / lunger / faller) on made-up trajectories."""
+"""runner.measure.gait (walker / shuffler / lunger / faller) on made-up trajectories."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from physics.model import build_model
-from runner import gait
-from runner.trajectory import BipedTrajectory
+from runner.measure import gait
+from runner.see.trajectory import BipedTrajectory
 
 SIMPLE = build_model("simple")
 DT = 0.01

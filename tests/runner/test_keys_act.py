@@ -29,7 +29,7 @@ import pytest
 
 from runner import cli
 from runner.experiments import TABLES
-from runner.schema import Config
+from runner.config.schema import Config
 
 EVOLUTION_TOY = """
 [ctrnn]
@@ -94,7 +94,7 @@ CHANGES = {
     "experiment.sweep_zip": '[["ctrnn.coef", "ctrnn.dt"]]',
     "experiment.profile": "walkable",
     "experiment.kind": None,  # the kind is the row itself
-    "fig2.variances": "[0.0, 0.1]",
+    "fig2.variances": "[0.0, 0.05]",
     "census.settings": "[{ n_neurons = 3, tau_range = [0.5, 2.0] }]",
     "ctrnn.tau_range": "[1.0, 3.0]",
     "evolution.strategies": '["adaptive"]',
@@ -133,6 +133,8 @@ NO_RESULT_IN = {
         "stops at the first that qualifies (acts in the fig1_initial_conditions row)",
         "fig1.min_attractors": "the Fig. 1 search's criterion (acts in the "
         "fig1_initial_conditions row); the toy's first candidate meets either count",
+        "fig1.search_starts": "initial states per candidate of the Fig. 1 search (acts in "
+        "the fig1_initial_conditions row); the toy's search keeps its candidate",
     },
 }
 

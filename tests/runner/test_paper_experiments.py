@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from runner import cli, report
-from runner.schema import load_config, sweep_points
+from runner.config.schema import load_config, sweep_points
 
 ROOT = Path(__file__).resolve().parents[2]
 FILES = {

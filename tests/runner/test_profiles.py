@@ -1,12 +1,12 @@
-"""runner.profiles: a named reading laid over an experiment file, under --set."""
+"""runner.config.profiles: a named reading laid over an experiment file, under --set."""
 
 from __future__ import annotations
 
 import pytest
 
 from runner import cli
-from runner.config import ConfigError
-from runner.schema import dump_config, load_config, sweep_points
+from runner.config.loader import ConfigError
+from runner.config.schema import dump_config, load_config, sweep_points
 
 EXP = """
 [experiment]

@@ -9,7 +9,9 @@ import pytest
 from rerun.chunk import RrdReader
 
 from physics.model import build_model, quat_to_mat
-from runner import cli, recorders, recording, saved
+from runner import cli, saved
+from runner.see import recorders
+from runner.see import recording
 from runner.experiments import EXPERIMENTS
 from runner.rundir import RunDir
 from tests.runner.biped_synth import synthetic_walk
@@ -268,7 +270,7 @@ def test_evolution_recording_curves_and_champions(tmp_path):
 
 
 def test_trajectory_round_trips_with_its_model(simple, tmp_path):
-    from runner import trajectory
+    from runner.see import trajectory
 
     traj = synthetic_walk(simple, n_steps=30)
     heavy = build_model("simple", mass_scale=5.0)

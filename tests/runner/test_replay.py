@@ -13,11 +13,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from runner import cli, replay, saved, trajectory
-from runner.config import ConfigError
-from runner.episode import END_TIME
+from runner import cli, saved
+from runner.see import replay
+from runner.see import trajectory
+from runner.config.loader import ConfigError
+from runner.evolution.episode import END_TIME
 from runner.rundir import RunDir
-from runner.schema import dump_config, load_config
+from runner.config.schema import dump_config, load_config
 from tests.runner.saved_runs import evolution_run
 from tests.runner.toy import evolve, toy
 
@@ -84,7 +86,7 @@ def test_cli_replay_with_a_shorter_episode(evolved, capsys):
     _, traj, meta = trajectory.load(evolved / "replays" / "center_crossing_001-0.1s.npz")
     assert meta["changed"] and meta["episode_s"] == 0.1 and traj.n_steps <= 11
     # cpg view DIR opens the run's recording and every saved replay.
-    from runner.commands_see import recordings_of
+    from runner.see.commands import recordings_of
 
     opened = recordings_of(evolved)
     assert opened[0] == evolved / "recording.rrd"

@@ -1,4 +1,4 @@
-"""Sensory feedback (runner.schema_sensors, runner.episode.func_sensors) and the feedback
+"""Sensory feedback (runner.config.schema_sensors, runner.evolution.episode.func_sensors) and the feedback
 experiment.
 
 The readings are checked against the body's state on the real simple biped (a small
@@ -17,11 +17,12 @@ import pytest
 import taichi as ti
 
 from physics.model import build_model
-from runner import cli, replay, saved
-from runner.config import ConfigError
-from runner.episode import EpisodeSettings, func_sensors
-from runner.schema import load_config
-from runner.schema_sensors import MAX_SENSORS, SENSORS, Sensors
+from runner import cli, saved
+from runner.see import replay
+from runner.config.loader import ConfigError
+from runner.evolution.episode import EpisodeSettings, func_sensors
+from runner.config.schema import load_config
+from runner.config.schema_sensors import MAX_SENSORS, SENSORS, Sensors
 from tests.runner.toy import KERNEL_TABLES, evolve, toy
 
 SLOPE_RAD = np.deg2rad(8.6)

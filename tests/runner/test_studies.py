@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from runner import cli
-from runner.schema import load_config
+from runner.config.schema import load_config
 
 ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = ROOT / "experiments"

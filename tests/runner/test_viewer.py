@@ -3,7 +3,7 @@
 The viewer needs a Vulkan driver (on a machine without a GPU, Mesa's software
 one: ``apt-get install -y --no-install-recommends mesa-vulkan-drivers``, which
 ``.ci/run`` does). Where the viewer cannot start, these tests skip and say why.
-Every wait is bounded (``runner.screenshot``), and a watchdog kills the viewer
+Every wait is bounded (``runner.see.screenshot``), and a watchdog kills the viewer
 if a test ever outlives ``_WATCHDOG_S``, so a stuck viewer cannot hang CI.
 """
 
@@ -16,8 +16,9 @@ import pytest
 from PIL import Image
 
 from physics.model import build_model
-from runner import cli, recording
-from runner.screenshot import HeadlessViewer, ViewerUnavailable
+from runner import cli
+from runner.see import recording
+from runner.see.screenshot import HeadlessViewer, ViewerUnavailable
 from tests.runner.biped_synth import synthetic_walk
 
 _WATCHDOG_S = 120.0

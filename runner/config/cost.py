@@ -1,0 +1,106 @@
+"""What an evolution will cost, estimated before anything starts (``cpg run``).
+
+An upper bound on the biped-steps (every biped survives every episode; fallen bipeds
+end early, so real runs cost less) and the memory the run holds at once: the GA's
+genomes, the champions and history kept per generation, one generation's decoded
+networks, and the evaluator's fields (``evolution.batch_bipeds`` bipeds). ``check``
+refuses a run whose memory cannot fit this machine, naming the key that drives it.
+The numbers are estimates from the array shapes, not measurements; they are meant to
+catch a typo (``evolution.population = 100000000``) before it allocates, not to plan.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from runner.evolution import genome
+from runner.experiments import EVOLUTION_KINDS
+
+# Biped-steps per second on one thread (bench/physics.py: 44-47 k for the simple biped
+# on the 2-core development machine); only to put the step count in hours.
+REFERENCE_RATE = 4.5e4
+MEMORY_FRACTION = 0.8  # refuse a run that needs more than this share of the RAM
+_F64 = 8
+
+
+@dataclass(frozen=True)
+class Cost:
+    biped_steps: float
+    memory: dict[str, float]  # bytes, by the key that drives each part
+
+    @property
+    def memory_bytes(self) -> float:
+        return sum(self.memory.values())
+
+    def line(self) -> str:
+        hours = self.biped_steps / REFERENCE_RATE / 3600
+        took = f"{hours:.2g} h" if hours >= 1 else f"{hours * 60:.2g} min"
+        return (
+            f"cost: at most {self.biped_steps:.2g} biped-steps (about {took} on one thread "
+            f"if every biped walks the whole episode), about "
+            f"{self.memory_bytes / 2**30:.2g} GiB of arrays"
+        )
+
+
+def estimate(cfg) -> Cost | None:
+    """The cost of an evolution kind's run (None for the other kinds)."""
+    from runner.config.schema import steps as steps_of
+    from runner.config.schema import sweep_points
+
+    if cfg.experiment.kind not in EVOLUTION_KINDS:
+        return None
+    steps, ga, kept, evaluator = 0.0, 0.0, 0.0, 0.0
+    for _, point in sweep_points(cfg):
+        evo, n = point.evolution, point.ctrnn.n_neurons
+        runs = len(evo.strategies) * evo.runs
+        n_steps = steps_of(point.fitness.episode, point.physics.dt)
+        if point.experiment.kind == "feedback":  # every controller evolves its own runs
+            runs *= len(point.feedback.controllers)
+        steps += float(runs) * evo.population * evo.generations * n_steps
+        genes = max(
+            genome.genome_length(genome.get_strategy(s), n, point.sensors) for s in evo.strategies
+        )
+        # genomes, offspring and their decoded networks (float64 and float32 copies)
+        ga = max(ga, float(runs) * evo.population * (3 * genes + 2 * (n * n + 2 * n)) * _F64)
+        kept = max(kept, float(runs) * evo.generations * (genes + 8) * _F64)
+        capacity = min(evo.batch_bipeds, runs * evo.population)
+        evaluator = max(evaluator, float(capacity) * _per_biped(point))
+    memory = {
+        "evolution.population": ga,
+        "evolution.generations": kept,
+        "evolution.batch_bipeds": evaluator,
+    }
+    return Cost(steps, memory)
+
+
+def _per_biped(cfg) -> float:
+    """Bytes of one biped's physics, network and episode state (from the field shapes:
+    dense mass matrix and its factors, per-body frames, the contact rows)."""
+    from runner.evolution.episode import build_biped
+
+    model = build_biped(cfg.physics)
+    n_dof, n_joints = model.n_dofs, model.n_joints
+    return _F64 * (
+        4 * n_dof * n_dof + 60 * model.n_bodies + 40 * cfg.physics.max_contacts + 2 * n_joints**2
+    )
+
+
+def machine_memory() -> float | None:
+    """Bytes of RAM of this machine, or None where it cannot be read."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check(source: str, cost: Cost | None, ram: float | None = None) -> list[str]:
+    """Error lines for a run that cannot fit the machine's memory (empty if it fits)."""
+    ram = machine_memory() if ram is None else ram
+    if cost is None or ram is None or cost.memory_bytes <= MEMORY_FRACTION * ram:
+        return []
+    key = max(cost.memory, key=cost.memory.get)
+    return [
+        f"{source}: {key}: the run needs about {cost.memory_bytes / 2**30:.3g} GiB of memory, "
+        f"more than {MEMORY_FRACTION:.0%} of this machine's {ram / 2**30:.3g} GiB"
+    ]

@@ -1,0 +1,156 @@
+"""The ``[physics]`` table: the body and the world (Sect. 5, Table 1), passed to
+``physics.model.build_model`` and ``physics.api.SimParams`` (``runner.evolution.episode``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from physics import api as _physics_api
+from physics.ground import Ground
+from physics.model import BUILD_DEFAULTS as _M
+from runner.config.loader import meta
+
+
+@dataclass(frozen=True)
+class Body:
+    """A body that ``physics.biped`` can name: a ``physics.model.build_model`` kind, its
+    actuated joints (one CTRNN neuron each, Sect. 6) and any further build keywords."""
+
+    kind: str
+    n_joints: int
+    doc: str
+    has_feet: bool = True  # foot contact sensors ([sensors]) need feet
+    options: tuple[tuple[str, Any], ...] = ()  # (build_model keyword, value) pairs
+    module: str = ""  # the module that registered it (Dask workers import it first)
+
+
+BODIES: dict[str, Body] = {
+    "simple": Body("simple", 6, "the simple biped of Table 1: 6 actuated joints"),
+    "complete": Body("complete", 9, "the complete biped with arms and torso: 9 joints"),
+}
+"""The bodies of ``physics.biped``; ``register_body`` adds one (the tests add a toy)."""
+
+
+def register_body(name: str, body: Body) -> None:
+    """Make ``body`` a valid ``physics.biped`` under ``name`` in this process; a Dask run
+    imports ``body.module`` in its workers first, so that they know it too."""
+    BODIES[name] = body
+
+
+def body_modules() -> tuple[str, ...]:
+    """The modules that registered bodies (for workers in other processes)."""
+    return tuple(sorted({b.module for b in BODIES.values() if b.module}))
+
+
+def _bodies_doc() -> str:
+    return "; ".join(f"{name}: {b.doc}" for name, b in BODIES.items())
+
+
+@dataclass(frozen=True)
+class Physics:
+    """The body and the world (Sect. 5, Table 1); passed to ``physics.model.build_model``."""
+
+    biped: str = field(
+        default="simple",
+        metadata=meta(doc="body model: " + _bodies_doc(), choices=BODIES),
+    )
+    slope_deg: float = field(
+        default=0.0, metadata=meta(doc="ground slope, rising along +x", unit="deg", ge=0, lt=45)
+    )
+    ground: Literal["plane", "transition"] = field(
+        default="plane",
+        metadata=meta(
+            doc="plane: one plane of slope_deg under everything; transition: flat ground up to "
+            "transition_x, then slope_deg uphill (the bipeds start on the flat part)"
+        ),
+    )
+    transition_x: float = field(
+        default=2.0,
+        metadata=meta(
+            doc="ground = transition: where the slope begins (the biped starts at x = 0; its "
+            "soles reach 0.3 m at most)",
+            unit="m",
+            ge=0.5,
+        ),
+    )
+    mass_scale: float = field(
+        default=_M["mass_scale"],
+        metadata=meta(doc="factor on every mass and inertia (massX2, massX5)", gt=0),
+    )
+    density: float = field(
+        default=_M["density"],
+        metadata=meta(doc="body density (mass proportional to volume)", gt=0),
+    )
+    friction: float = field(
+        default=_physics_api.FRICTION_MAX,
+        metadata=meta(doc="ground friction coefficient (paper: maximum)", ge=0),
+    )
+    motor_max_torque: float = field(
+        default=_M["motor_max_torque"],
+        metadata=meta(doc="torque bound of every joint motor", unit="N m", gt=0),
+    )
+    foot_arc_deg: float = field(
+        default=_M["foot_arc_deg"],
+        metadata=meta(doc="angle between consecutive sole arcs", unit="deg", ge=0),
+    )
+    foot_segment_length: float = field(
+        default=_M["foot_segment_length"],
+        metadata=meta(
+            doc="length along the foot of each of the 6 sole arcs (Table 1: 0.005, a 3 cm sole)",
+            unit="m",
+            gt=0,
+            le=0.1,
+        ),
+    )
+    dt: float = field(default=0.01, metadata=meta(doc="physics time step", unit="s", gt=0))
+    armature: float = field(
+        default=_physics_api.DEFAULT_ARMATURE,
+        metadata=meta(
+            doc="rotor inertia added to every actuated hinge (MuJoCo's armature; ODE has none)",
+            unit="kg m^2",
+            ge=0,
+        ),
+    )
+    erp: float = field(
+        default=_physics_api.DEFAULT_BETA,
+        metadata=meta(
+            doc="fraction of a contact's penetration (or a limit's overshoot) removed per step "
+            "(Baumgarte; ODE's ERP)",
+            gt=0,
+            le=1,
+        ),
+    )
+    cfm: float = field(
+        default=_physics_api.DEFAULT_CFM,
+        metadata=meta(
+            doc="constraint force mixing added to every constraint row's effective mass "
+            "(softer contacts, limits and motors as it grows; ODE's CFM, relative here)",
+            ge=0,
+            le=1,
+        ),
+    )
+    iterations: int = field(
+        default=_physics_api.DEFAULT_ITERATIONS,
+        metadata=meta(doc="projected Gauss-Seidel sweeps per step", ge=1),
+    )
+    max_contacts: int = field(
+        default=_physics_api.DEFAULT_MAX_CONTACTS,
+        metadata=meta(doc="contact points per biped before an overflow error", ge=1),
+    )
+    @property
+    def body(self) -> Body:
+        """The registered ``Body`` that ``biped`` names."""
+        return BODIES[self.biped]
+
+    @property
+    def n_joints(self) -> int:
+        """Actuated joints of the biped: one CTRNN neuron each (Sect. 6, Fig. 4)."""
+        return self.body.n_joints
+
+    @property
+    def ground_profile(self) -> Ground:
+        """The ground as ``physics.ground.Ground``."""
+        if self.ground == "transition":
+            return Ground.transition(self.slope_deg, self.transition_x)
+        return Ground.plane(self.slope_deg)

@@ -1,0 +1,4 @@
+"""Evolving controllers: genomes (``genome``), the GA (``ga``), the fused episode kernel
+(``episode``), evolutions with checkpoints (``evolve``), one GA run as a unit of work
+(``runs``) and a sweep's points (``sweep``).
+"""

@@ -1,0 +1,630 @@
+"""The fused evaluation kernel: a whole population's episodes, launch by launch (Sect. 6).
+
+One thread owns one biped (``i_e``) for its whole episode:
+
+1. ``warmup_steps`` CTRNN steps with the biped held in its initial pose (Sect. 6: "each
+   network controller was iterated a given number of steps (100) before taking the
+   control of the biped joints");
+2. then up to ``n_steps`` times: ``ctrnn.net_steps`` calls of ``ctrnn.kernels.func_step``
+   (one by default: one network step per physics step) -> joint commands
+   (``func_joint_command``: velocity motor, servo or torsional spring; one neuron per
+   joint, neuron order = joint order) -> ``physics.solver.func_step`` -> fitness update:
+   the height along the ground normal of the centre of mass (COM; or, ``fitness.height_of
+   = "base"``, of the base body's own COM) is checked against [height_lo, height_hi]
+   times its initial value and, while inside, the forward displacement of the COM along
+   the ground's walking direction is recorded.
+
+An episode runs in launches of at most ``LAUNCH_STEPS`` physics steps; everything it
+carries from one launch to the next (network state, physics state, distance, how it
+ended) lives in the fields, so the cut changes no result (tested), a signal is handled
+between launches, and a replay reads the state after every step. The loop ends at the
+first pose outside the height band or at a physics error code, so a fallen biped's
+thread finishes early. Nothing leaves the kernel but, per biped, the forward distance at
+the last in-band pose, how the episode ended and the steps run; the host
+(``runner.evolution.evolve.score``) turns those into a score. The maths of bodies and neurons
+stay in ``physics`` and ``ctrnn``; this module only wires them together.
+
+Bit-reproducibility: a biped reads and writes only its own rows of every field, the
+noise is a counter hash of (seed, net_id, step, i_n) with ``net_id`` a hash of the
+network's own parameters (``genome_ids``), and the containers keep a fixed capacity
+(field shapes are compile-time constants in Taichi), so a biped's result does not depend
+on the batch it shares, its slot in it, or the thread count.
+"""
+
+import zlib
+
+import numpy as np
+import taichi as ti
+
+from ctrnn import kernels as ctrnn_kernels
+from ctrnn.fields import CTRNNFields
+from physics import api as physics_api
+from physics.contacts import func_ground_separation
+from physics.kinematics import func_forward_kinematics
+from physics.solver import func_step as physics_step
+from runner.config.schema import steps
+from runner.config.schema_modulation import MAX_KNOTS
+from runner.config.schema_sensors import MAX_SENSORS
+
+MAPPING_VELOCITY = 0
+MAPPING_SERVO = 1
+MAPPING_SPRING = 2
+MAPPING_SERVO_STAND = 3
+MAPPING_CODES = {
+    "velocity": MAPPING_VELOCITY,
+    "servo": MAPPING_SERVO,
+    "spring": MAPPING_SPRING,
+    "servo_stand": MAPPING_SERVO_STAND,
+}
+
+HEIGHT_COM = 0  # the height band applies to the whole body's centre of mass
+HEIGHT_BASE = 1  # ... to the centre of mass of the base body (hip or trunk)
+HEIGHT_CODES = {"com": HEIGHT_COM, "base": HEIGHT_BASE}
+
+END_TIME = 0  # ran the whole episode (or, between launches, still running)
+END_LOW = 1  # COM fell below height_lo * h0
+END_HIGH = 2  # COM rose above height_hi * h0
+END_ERROR = 3  # physics error code (errno != 0)
+END_NAMES = {END_TIME: "time", END_LOW: "low", END_HIGH: "high", END_ERROR: "error"}
+
+# Physics steps per kernel launch: an episode is cut into launches of at most this many
+# steps (its state stays in the fields between them), so a signal (Ctrl-C, SIGTERM) is
+# handled within one launch and a replay can read the state after every step.
+LAUNCH_STEPS = 100
+
+
+@ti.data_oriented
+class EpisodeFields:
+    """Per-biped episode state and outputs (struct of arrays, ``[i_e]``); they persist
+    between the launches of one episode.
+
+    Attributes:
+        adapt: [capacity] i32, 1 where the network's biases adapt (Eq. 4), else 0.
+        distance: [capacity] f64, m, forward COM displacement at the last in-band pose.
+        ended: [capacity] i32, one of END_TIME / END_LOW / END_HIGH / END_ERROR.
+        steps: [capacity] i32, physics steps simulated.
+        height0: [capacity] f64, m, initial height (along the ground normal) of the point
+            the band checks.
+        forward0: [capacity] f64, m, initial COM position along the walking direction.
+        segment_distance: [capacity, MAX_KNOTS] f64, m, ``distance`` at the last step
+            simulated in each segment of the coef schedule (segment k: from knot k to
+            knot k + 1); 0 for segments not reached. A speed-tracking fitness reads it.
+        sensor_weight: [capacity, n_neurons, MAX_SENSORS] f32, the weight of sensor s
+            (``runner.config.schema_sensors.SENSORS`` order) into neuron i's input I_i.
+        coef_gain: [capacity] f32, surface-driven coef: Eq. 4's coef is the schedule's
+            value plus this times the sensed ground slope (rad), at least 0.
+    """
+
+    def __init__(self, capacity: int, n_neurons: int):
+        self.capacity = capacity
+        self.adapt = ti.field(ti.i32, capacity)
+        self.distance = ti.field(ti.f64, capacity)
+        self.ended = ti.field(ti.i32, capacity)
+        self.steps = ti.field(ti.i32, capacity)
+        self.height0 = ti.field(ti.f64, capacity)
+        self.forward0 = ti.field(ti.f64, capacity)
+        self.segment_distance = ti.field(ti.f64, (capacity, MAX_KNOTS))
+        self.sensor_weight = ti.field(ti.f32, (capacity, n_neurons, MAX_SENSORS))
+        self.coef_gain = ti.field(ti.f32, capacity)
+
+
+@ti.data_oriented
+class EpisodeSettings:
+    """The episode's settings as 0-d fields, read by ``kernel_episode``: values, not
+    compile-time constants, so one compiled kernel serves every setting. Built once from a
+    config (``from_config``); ``set`` changes single values (the adaptation per call).
+
+    Attributes (0-d fields):
+        n_warmup: i32, network steps with the biped held (Sect. 6). n_steps: i32, physics
+            steps of an episode. net_steps: i32, network steps per physics step.
+        dt_net: f32, Euler step (network time units).
+        coef_times, coef_values: [MAX_KNOTS] f32, Eq. 4's coefficient as a schedule
+            (knot times in physics steps); coef_knots: i32, knots used; coef_linear: i32,
+            1 for a ramp between knots (``func_coef_at``). Set as ``coef = (times in
+            steps, values, linear)``.
+        bias_limit: f32, clip of adapted biases (0 = none). noise_std: f32, node noise
+            (Fig. 2). rule: i32, ``ctrnn.settings.RULE_*``. seed: u32, noise seed.
+        mapping: i32, MAPPING_*. vmax: f64 rad/s. gain: f64 1/s (servo). stiffness: f64
+            N m/rad, damping: f64 N m s/rad, max_torque: f64 N m (spring).
+        height_lo, height_hi: f64, fractions of the initial height. height_ref: i32,
+            HEIGHT_*.
+        sensing: i32, 1 when the sensors act (inputs or a surface-driven coef; 0 keeps the
+            inputs at 0 and coef the schedule's). sensor_scale: [MAX_SENSORS] f32, factor
+            on each raw reading. foot_left, foot_right: i32, the foot bodies (-1: none).
+    """
+
+    _I32 = (
+        "n_warmup", "n_steps", "net_steps", "rule", "mapping", "height_ref", "coef_knots",
+        "coef_linear", "sensing", "foot_left", "foot_right",
+    )  # fmt: skip
+    _F32 = ("dt_net", "bias_limit", "noise_std")
+    _F64 = ("vmax", "gain", "stiffness", "damping", "max_torque", "height_lo", "height_hi")
+    _NAMES = frozenset(_I32 + _F32 + _F64 + ("seed", "coef", "sensor_scale"))
+
+    def __init__(self, **values):
+        for name in self._I32:
+            setattr(self, name, ti.field(ti.i32, ()))
+        for name in self._F32:
+            setattr(self, name, ti.field(ti.f32, ()))
+        for name in self._F64:
+            setattr(self, name, ti.field(ti.f64, ()))
+        self.seed = ti.field(ti.u32, ())
+        self.coef_times = ti.field(ti.f32, MAX_KNOTS)
+        self.coef_values = ti.field(ti.f32, MAX_KNOTS)
+        self.sensor_scale = ti.field(ti.f32, MAX_SENSORS)
+        self.set(**values)
+
+    def set(self, **values) -> None:
+        for name, value in values.items():
+            if name not in self._NAMES:
+                raise TypeError(f"EpisodeSettings has no setting {name!r}")
+            if name == "coef":
+                self._set_coef(*value)
+            elif name == "sensor_scale":
+                self.sensor_scale.from_numpy(np.asarray(value, np.float32))
+            else:
+                getattr(self, name)[None] = value
+
+    def _set_coef(self, times, values, linear: bool) -> None:
+        n = len(times)
+        if not 1 <= n <= MAX_KNOTS or len(values) != n:
+            raise ValueError(f"a coef schedule needs 1 to {MAX_KNOTS} (time, value) knots")
+        pad = [0.0] * (MAX_KNOTS - n)
+        self.coef_times.from_numpy(np.array(list(times) + pad, np.float32))
+        self.coef_values.from_numpy(np.array(list(values) + pad, np.float32))
+        self.coef_knots[None] = n
+        self.coef_linear[None] = int(linear)
+
+    def value(self, name: str):
+        return getattr(self, name)[None]
+
+    @classmethod
+    def values_from_config(cls, cfg, model) -> dict:
+        """The settings of a config's ``[ctrnn]``, ``[coupling]``, ``[fitness]``,
+        ``[physics]`` and ``[sensors]`` tables for the body ``model``."""
+        from ctrnn.settings import RULE_CODES
+
+        c, k, f, p, z = cfg.ctrnn, cfg.coupling, cfg.fitness, cfg.physics, cfg.sensors
+        names = list(model.body_name)
+        foot = {side: names.index(f"{side}_foot") if f"{side}_foot" in names else -1
+                for side in ("left", "right")}  # fmt: skip
+        s = c.schedule
+        return dict(
+            n_warmup=f.warmup_steps,
+            n_steps=steps(f.episode, p.dt),
+            net_steps=c.net_steps,
+            dt_net=c.dt,
+            coef=([t / p.dt for t in s.times], s.values, s.interpolation == "linear"),
+            bias_limit=c.bias_range if c.clip_bias else 0.0,
+            noise_std=float(np.sqrt(c.noise_variance)),
+            rule=RULE_CODES[c.adaptation],
+            seed=int(cfg.experiment.seed) % 2**32,
+            mapping=MAPPING_CODES[k.mapping],
+            vmax=k.max_velocity,
+            gain=k.gain,
+            stiffness=k.stiffness,
+            damping=k.damping,
+            max_torque=p.motor_max_torque,
+            height_lo=f.height_lo,
+            height_hi=f.height_hi,
+            height_ref=HEIGHT_CODES[f.height_of],
+            sensing=int(z.acts),
+            sensor_scale=z.scale_vector(),
+            foot_left=foot["left"],
+            foot_right=foot["right"],
+        )
+
+
+@ti.func
+def func_com(model: ti.template(), state: ti.template(), i_e):
+    """Centre of mass of biped i_e (world, m) from the body frames of the last kinematics."""
+    total = ti.cast(0.0, ti.f64)
+    com = ti.Vector.zero(ti.f64, 3)
+    for i_b in ti.static(range(model.n_bodies)):
+        m = model.body_mass[i_b]
+        total += m
+        com += m * state.xcom[i_e, i_b]
+    return com / total
+
+
+@ti.func
+def func_height_point(state: ti.template(), i_e, com, height_ref):
+    """The point whose height the band checks: the COM, or the base body's own COM."""
+    point = com
+    if height_ref == HEIGHT_BASE:
+        point = state.xcom[i_e, 0]
+    return point
+
+
+@ti.func
+def func_joint_command(model: ti.template(), state: ti.template(), i_e, out, es: ti.template()):
+    """Joint commands from neuron outputs ``out`` (ti.Vector(n), in (0, 1)).
+
+    velocity: motor rate = vmax (2 o - 1); servo: target angle lo + o (hi - lo), motor rate
+    = clamp(gain (target - q), +-vmax); servo_stand: the same servo with o = 1/2 at the
+    standing pose (q = 0), o -> 0 at lo and o -> 1 at hi, linear on each side; spring: the
+    motor is off and the hinge is a torsional spring-damper toward the servo's target
+    angle, torque = clamp(stiffness (target - q) - damping qdot, +-max_torque) (Sect. 5:
+    "simulated as torsional springs").
+    """
+    mapping = es.mapping[None]
+    vmax = es.vmax[None]
+    nbd = ti.static(model.n_base_dofs)
+    for i_j in ti.static(range(model.n_joints)):
+        o = ti.cast(out[i_j], ti.f64)
+        rate = vmax * (2.0 * o - 1.0)
+        if mapping != MAPPING_VELOCITY:
+            lo = model.joint_limit_lo[i_j]
+            hi = model.joint_limit_hi[i_j]
+            target = lo + o * (hi - lo)
+            if mapping == MAPPING_SERVO_STAND:
+                target = lo * (1.0 - 2.0 * o) if o < 0.5 else hi * (2.0 * o - 1.0)
+            error = target - state.joint_q[i_e, i_j]
+            rate = ti.math.clamp(es.gain[None] * error, -vmax, vmax)
+            if mapping == MAPPING_SPRING:
+                bound = es.max_torque[None]
+                torque = es.stiffness[None] * error - es.damping[None] * state.qvel[i_e, nbd + i_j]
+                state.joint_applied[i_e, i_j] = ti.math.clamp(torque, -bound, bound)
+                state.joint_max_torque[i_e, i_j] = 0.0
+                rate = 0.0
+        state.joint_target_vel[i_e, i_j] = rate
+
+
+@ti.func
+def func_coef_at(es: ti.template(), t):
+    """(coef, segment) at physics step ``t`` (f32) of the schedule in ``es``: Eq. 4's
+    coef is the first value before the first knot, the last after the last, and between
+    knots the earlier value (step) or the straight line between the two (linear); the
+    segment is the last knot at or before ``t`` (0 before the first)."""
+    coef = es.coef_values[0]
+    segment = 0
+    for k in range(1, es.coef_knots[None]):
+        t0 = es.coef_times[k - 1]
+        t1 = es.coef_times[k]
+        if t >= t1:
+            coef = es.coef_values[k]
+            segment = k
+        elif t >= t0 and es.coef_linear[None] != 0:
+            v0 = es.coef_values[k - 1]
+            coef = v0 + (es.coef_values[k] - v0) * ((t - t0) / (t1 - t0))
+    return coef, segment
+
+
+@ti.func
+def func_sensors(model: ti.template(), state: ti.template(), params: ti.template(), i_e, com, es):
+    """(readings, slope): biped i_e's sensor readings in ``SENSORS`` order, each times its
+    ``sensor_scale`` (ti.Vector(MAX_SENSORS), f32), and the raw slope (rad), from its state
+    after the last physics step: the left and right foot in contact (1 when the foot has
+    an active contact row of that step, else 0), the base body's pitch (rad, its rotation
+    about +y from upright) and pitch rate (rad/s), and the slope (rad) of the ground plane
+    nearest the COM ``com``."""
+    left = 0.0
+    right = 0.0
+    for i_c in range(state.n_contacts[i_e]):
+        i_b = model.cand_body[state.contact_cand[i_e, i_c]]
+        if i_b == es.foot_left[None]:
+            left = 1.0
+        elif i_b == es.foot_right[None]:
+            right = 1.0
+    rot = state.xrot[i_e, 0]
+    pitch = ti.atan2(rot[0, 2], rot[2, 2])
+    spin = ti.Vector.zero(ti.f64, 3)
+    for k in ti.static(range(model.n_base_dofs)):
+        spin += state.dof_a[i_e, k] * state.qvel[i_e, k]
+    _, plane = func_ground_separation(params, com)
+    normal = params.plane_normal[plane]
+    slope = ti.atan2(-normal[0], normal[2])
+    sensed = ti.Vector([left, right, pitch, spin[1], slope], ti.f32)
+    for k in ti.static(range(MAX_SENSORS)):
+        sensed[k] *= es.sensor_scale[k]
+    return sensed, slope
+
+
+@ti.func
+def func_step_settings(es: ti.template(), adapt):
+    """The ``ctrnn.kernels.StepSettings`` of a network (``adapt``: its variant adapts), at
+    coef 0: the episode sets the coef of each step (its schedule)."""
+    return ctrnn_kernels.StepSettings(
+        coef=0.0, bias_limit=es.bias_limit[None], noise_std=es.noise_std[None], adapt=adapt,
+        rule=es.rule[None], seed=es.seed[None],
+    )  # fmt: skip
+
+
+@ti.func
+def func_network_steps(y, bias, weight, rate, inp, es: ti.template(), settings, net_id, step0):
+    """``es.net_steps`` CTRNN steps (numbered step0 ...) on register values."""
+    for k in range(es.net_steps[None]):
+        step = ti.cast(step0 + k, ti.u32)
+        y, bias = ctrnn_kernels.func_step(y, bias, weight, rate, inp, settings, net_id, step)
+    return y, bias
+
+
+@ti.kernel
+def kernel_episode(
+    model: ti.template(),
+    state: ti.template(),
+    params: ti.template(),
+    net: ti.template(),
+    ep: ti.template(),
+    es: ti.template(),
+    n_envs: ti.i32,
+    begin: ti.i32,
+    t_begin: ti.i32,
+    t_end: ti.i32,
+):
+    """Physics steps t_begin .. t_end-1 of bipeds 0 .. n_envs-1 (see the module docstring).
+
+    With begin = 1 the launch first runs the warm-up and records the initial pose; other
+    launches continue from the state left in the fields. Results in ``ep``.
+    """
+    for i_e in range(n_envs):
+        y, bias, weight, rate, inp = ctrnn_kernels.func_load_network(net, i_e, es.dt_net[None])
+        settings = func_step_settings(es, ep.adapt[i_e])
+        net_id = net.net_id[i_e]
+        n_warmup = es.n_warmup[None]
+        net_steps = es.net_steps[None]
+        height_ref = es.height_ref[None]
+        forward = params.plane_tangent1[0]
+        sensing = es.sensing[None]
+        gain = ep.coef_gain[i_e]
+        if begin != 0:
+            coef0, _ = func_coef_at(es, 0.0)
+            settings.coef = coef0
+            for t in range(n_warmup):
+                step = ti.cast(t, ti.u32)
+                y, bias = ctrnn_kernels.func_step(y, bias, weight, rate, inp, settings, net_id, step)
+            func_forward_kinematics(model, state, i_e)
+            com0 = func_com(model, state, i_e)
+            h_point = func_height_point(state, i_e, com0, height_ref)
+            ep.height0[i_e], _ = func_ground_separation(params, h_point)
+            ep.forward0[i_e] = com0.dot(forward)
+            ep.distance[i_e] = 0.0
+            for k in range(MAX_KNOTS):
+                ep.segment_distance[i_e, k] = 0.0
+            ep.ended[i_e] = END_TIME
+            ep.steps[i_e] = 0
+        h0 = ep.height0[i_e]
+        x0 = ep.forward0[i_e]
+        distance = ep.distance[i_e]
+        ended = ep.ended[i_e]
+        n_done = ep.steps[i_e]
+        for t in range(t_begin, t_end):
+            if ended != END_TIME:
+                break
+            coef, segment = func_coef_at(es, ti.cast(t, ti.f32))
+            if sensing != 0:
+                com = func_com(model, state, i_e)
+                sensed, slope = func_sensors(model, state, params, i_e, com, es)
+                for i_n in ti.static(range(net.n_neurons)):
+                    inp[i_n] = 0.0
+                    for k in ti.static(range(MAX_SENSORS)):
+                        inp[i_n] += ep.sensor_weight[i_e, i_n, k] * sensed[k]
+                coef = ti.max(coef + gain * ti.cast(slope, ti.f32), 0.0)
+            settings.coef = coef
+            y, bias = func_network_steps(
+                y, bias, weight, rate, inp, es, settings, net_id, n_warmup + t * net_steps
+            )
+            out = ctrnn_kernels.func_sigmoid(y + bias)
+            func_joint_command(model, state, i_e, out, es)
+            physics_step(model, state, params, i_e)
+            n_done += 1
+            if state.errno[i_e] != 0:
+                ended = END_ERROR
+            else:
+                func_forward_kinematics(model, state, i_e)
+                com = func_com(model, state, i_e)
+                h_point = func_height_point(state, i_e, com, height_ref)
+                h, _ = func_ground_separation(params, h_point)
+                if h < es.height_lo[None] * h0:
+                    ended = END_LOW
+                elif h > es.height_hi[None] * h0:
+                    ended = END_HIGH
+                else:
+                    distance = com.dot(forward) - x0
+            ep.segment_distance[i_e, segment] = distance
+        ctrnn_kernels.func_store_network(net, i_e, y, bias)
+        ep.distance[i_e] = distance
+        ep.ended[i_e] = ended
+        ep.steps[i_e] = n_done
+
+
+def genome_ids(weight, tau, bias0) -> np.ndarray:
+    """A noise key per network from its parameters (CRC-32 of their float32 bytes): the
+    node noise of a network depends on the network, not on its batch or slot, so a replay
+    or a re-evaluated elite sees the same noise. ``[B, ...] -> [B]`` uint32."""
+    rows = [
+        np.ascontiguousarray(np.concatenate([np.ravel(w), np.ravel(t), np.ravel(b)]), np.float32)
+        for w, t, b in zip(weight, tau, bias0, strict=True)
+    ]
+    return np.array([zlib.crc32(r.tobytes()) for r in rows], dtype=np.uint32)
+
+
+def build_biped(physics_cfg):
+    """The ``physics.model.BipedModel`` of a ``[physics]`` config table."""
+    from physics.model import build_model
+
+    kwargs = dict(
+        density=physics_cfg.density,
+        mass_scale=physics_cfg.mass_scale,
+        motor_max_torque=physics_cfg.motor_max_torque,
+        joint_armature=physics_cfg.armature,
+        foot_arc_deg=physics_cfg.foot_arc_deg,
+        foot_segment_length=physics_cfg.foot_segment_length,
+    )
+    body = physics_cfg.body
+    return build_model(body.kind, **kwargs, **dict(body.options))
+
+
+class Evaluator:
+    """Owns the Taichi containers of a fixed ``capacity`` and evaluates batches of networks.
+
+    Args:
+        cfg: the ``runner.config.schema.Config`` (its ``physics``, ``ctrnn``, ``fitness`` and
+            ``coupling`` tables are read).
+        capacity: bipeds per launch; larger batches are split. Keep it fixed for a
+            process: every new capacity is a new compilation. ``configure`` takes another
+            config of the same body structure without one.
+    """
+
+    def __init__(self, cfg, capacity: int):
+        p = cfg.physics
+        self.capacity = int(capacity)
+        self.model = build_biped(p)
+        self.n_neurons = self.model.n_joints
+        self.model_fields = physics_api.ModelFields(self.model)
+        self.params = physics_api.SimParams(*self._sim_values(p))
+        self.state = physics_api.StateFields(self.model_fields, self.capacity, p.max_contacts)
+        self.net = CTRNNFields(self.capacity, self.n_neurons)
+        self.ep = EpisodeFields(self.capacity, self.n_neurons)
+        self.settings = EpisodeSettings(**EpisodeSettings.values_from_config(cfg, self.model))
+        self._set_physics(p, self.model)
+
+    @staticmethod
+    def _sim_values(p) -> tuple:
+        return (
+            p.dt,
+            physics_api.GRAVITY,
+            p.ground_profile,
+            p.friction,
+            p.iterations,
+            p.erp,
+            physics_api.DEFAULT_SLOP,
+            p.cfm,
+        )
+
+    def _set_physics(self, p, model) -> None:
+        self.physics_cfg = p
+        self.model = model
+        base_pos, base_quat, joint_q = model.standing_pose(p.ground_profile.slope_at(0.0))
+        cap = self.capacity
+        self._pose = (
+            np.tile(base_pos, (cap, 1)),
+            np.tile(base_quat, (cap, 1)),
+            np.tile(joint_q, (cap, 1)),
+            np.full((cap, model.n_joints), float(p.motor_max_torque)),
+        )
+
+    def accepts(self, cfg) -> bool:
+        """Whether ``configure(cfg)`` can reuse this evaluator's compiled kernels: the
+        same body structure (``physics.api.ModelFields.structure``) and contact capacity."""
+        p = cfg.physics
+        if p == self.physics_cfg:
+            return True
+        if p.max_contacts != self.physics_cfg.max_contacts:
+            return False
+        mf = self.model_fields
+        return mf.structure(build_biped(p)) == mf.structure(mf.model)
+
+    def configure(self, cfg) -> None:
+        """Take ``cfg``'s settings: episode, network, coupling and fitness, and a
+        ``[physics]`` table of the same body structure (masses, sole, slope, armature,
+        contact softness are values in fields: no recompile). ValueError otherwise."""
+        p = cfg.physics
+        if p != self.physics_cfg:
+            if not self.accepts(cfg):
+                raise ValueError("the evaluator was built for another body structure")
+            model = build_biped(p)
+            self.model_fields.assign(model)
+            self.params.set(*self._sim_values(p))
+            self._set_physics(p, model)
+        self.settings.set(**EpisodeSettings.values_from_config(cfg, self.model))
+
+    @property
+    def n_steps(self) -> int:
+        """Physics steps of an episode: episode / physics.dt (800 for 8 s at 0.01 s)."""
+        return int(self.settings.value("n_steps"))
+
+    def evaluate(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None):
+        """Run the episodes of a batch of networks under the configured settings
+        (``configure``: adaptation rule, coef schedule, bias clip, coupling, band).
+
+        Args:
+            weight: [B, n, n] (``weight[i_e, i_post, i_pre]``), tau [B, n] (network time
+                units), bias0 [B, n]: decoded parameters (``runner.evolution.genome.decode``).
+            adapt: [B] int, 1 for adaptive networks.
+            sensor_weight: [B, n, MAX_SENSORS] sensor-to-input weights, coef_gain [B]
+                (``runner.evolution.genome.decode_sensors``); None: zeros (no sensors).
+
+        Returns:
+            dict of arrays: ``distance`` [B] (m, float64), ``ended`` (END_*), ``steps``
+            (physics steps run), ``errno`` (physics error code, 0 = ok), and
+            ``segment_distance`` [B, MAX_KNOTS] (``EpisodeFields``).
+        """
+        n_total = len(weight)
+        out = {k: [] for k in ("distance", "ended", "steps", "errno", "segment_distance")}
+        for lo in range(0, n_total, self.capacity):
+            hi = min(lo + self.capacity, n_total)
+            sw = None if sensor_weight is None else sensor_weight[lo:hi]
+            gain = None if coef_gain is None else coef_gain[lo:hi]
+            self.start(weight[lo:hi], tau[lo:hi], bias0[lo:hi], adapt[lo:hi], sw, gain)
+            t = 0
+            while t < self.n_steps:
+                t = self.advance(t, min(t + LAUNCH_STEPS, self.n_steps))
+            for k, v in self.result().items():
+                out[k].append(v)
+        return {k: np.concatenate(v) for k, v in out.items()}
+
+    def _pad(self, a: np.ndarray, fill: float) -> np.ndarray:
+        """``a`` extended along axis 0 to the capacity (unused slots are never simulated)."""
+        pad = np.full((self.capacity - len(a),) + a.shape[1:], fill, dtype=np.float64)
+        return np.concatenate([np.asarray(a, dtype=np.float64), pad])
+
+    def start(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None) -> None:
+        """Load a batch (at most ``capacity`` networks) and reset the bipeds; then
+        ``advance`` runs the warm-up and the steps (arguments as ``evaluate``)."""
+        b = len(weight)
+        if b > self.capacity:
+            raise ValueError(f"{b} networks exceed the capacity {self.capacity}")
+        self._batch = b
+        n = self.n_neurons
+        self.net.synapse_weight.from_numpy(self._pad(weight, 0.0).astype(np.float32))
+        self.net.neuron_tau.from_numpy(self._pad(tau, 1.0).astype(np.float32))
+        self.net.neuron_bias.from_numpy(self._pad(bias0, 0.0).astype(np.float32))
+        self.net.neuron_y.from_numpy(np.zeros((self.capacity, n), np.float32))
+        self.net.neuron_input.from_numpy(np.zeros((self.capacity, n), np.float32))
+        ids = np.zeros(self.capacity, dtype=np.uint32)
+        ids[:b] = genome_ids(weight, tau, bias0)
+        self.net.net_id.from_numpy(ids)
+        self.ep.adapt.from_numpy(self._pad(adapt, 0).astype(np.int32))
+        if sensor_weight is None:
+            sensor_weight = np.zeros((b, n, MAX_SENSORS))
+        if coef_gain is None:
+            coef_gain = np.zeros(b)
+        self.ep.sensor_weight.from_numpy(self._pad(sensor_weight, 0.0).astype(np.float32))
+        self.ep.coef_gain.from_numpy(self._pad(coef_gain, 0.0).astype(np.float32))
+        physics_api.kernel_clear(self.state)
+        base_pos, base_quat, joint_q, max_torque = self._pose
+        self.state.base_pos.from_numpy(base_pos)
+        self.state.base_quat.from_numpy(base_quat)
+        self.state.joint_q.from_numpy(joint_q)
+        self.state.joint_max_torque.from_numpy(max_torque)
+
+    def advance(self, t_begin: int, t_end: int, begin: bool | None = None) -> int:
+        """Physics steps t_begin .. t_end-1 of the loaded batch, after the warm-up when
+        ``begin`` (default: t_begin == 0). Returns t_end."""
+        if begin is None:
+            begin = t_begin == 0
+        kernel_episode(
+            self.model_fields,
+            self.state,
+            self.params,
+            self.net,
+            self.ep,
+            self.settings,
+            self._batch,
+            int(begin),
+            t_begin,
+            t_end,
+        )
+        return t_end
+
+    def result(self) -> dict:
+        """The loaded batch's episode results so far (see ``evaluate``)."""
+        b = self._batch
+        return {
+            "distance": self.ep.distance.to_numpy()[:b],
+            "ended": self.ep.ended.to_numpy()[:b],
+            "steps": self.ep.steps.to_numpy()[:b],
+            "errno": self.state.errno.to_numpy()[:b],
+            "segment_distance": self.ep.segment_distance.to_numpy()[:b],
+        }
