@@ -478,6 +478,7 @@ class Evaluator:
         self.ep = EpisodeFields(self.capacity, self.n_neurons)
         self.settings = EpisodeSettings(**EpisodeSettings.values_from_config(cfg, self.model))
         self._set_physics(p, self.model)
+        self.cfg = cfg  # the config of the last configure (read it, never assign it)
 
     @staticmethod
     def _sim_values(p) -> tuple:
@@ -527,6 +528,7 @@ class Evaluator:
             self.model_fields.assign(model)
             self.params.set(*self._sim_values(p))
             self._set_physics(p, model)
+        self.cfg = cfg
         self.settings.set(**EpisodeSettings.values_from_config(cfg, self.model))
 
     @property
