@@ -62,10 +62,10 @@ def _child(body: str, option: str, n: int, threads: int) -> dict:
     ti.init(arch=ti.cpu, offline_cache=False, cpu_max_num_threads=threads,
             default_fp=ti.f32, log_level=ti.WARN, **OPTIONS[option])  # fmt: skip
     import tests.bodies  # noqa: F401 (the chain body)
+    from runner.config.schema import load_config
     from runner.evolution.episode import Evaluator
     from runner.evolution.genome import STRATEGIES
     from runner.see.replay import load_champion_file
-    from runner.config.schema import load_config
 
     rng = np.random.default_rng(0)
     if body in CHAMPIONS:  # every biped walks the whole episode

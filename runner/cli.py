@@ -23,7 +23,7 @@ from runner import report, resume
 from runner.cluster import cli as cluster_cli
 from runner.cluster import slurm as cluster_slurm
 from runner.config import cost
-from runner.see import commands as see
+from runner.config.schema import dump_config
 from runner.execute import EXIT_FAILED, EXIT_OK, EXIT_USAGE, execute, load_or_report, print_error
 from runner.experiments import EXPERIMENTS, resolve
 from runner.rundir import (
@@ -32,7 +32,7 @@ from runner.rundir import (
     default_path,
     set_data,
 )
-from runner.config.schema import dump_config
+from runner.see import commands as see
 
 
 def _version() -> str:

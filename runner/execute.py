@@ -13,9 +13,9 @@ import traceback
 from collections.abc import Callable, Mapping, Sequence
 
 from runner.config.loader import ConfigError
+from runner.config.schema import Config, dump_config, load_config, table_warnings
 from runner.progress import Progress
 from runner.rundir import CONFIG, MANIFEST, RESULTS, RunDir, new_manifest, now_iso
-from runner.config.schema import Config, dump_config, load_config, table_warnings
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 

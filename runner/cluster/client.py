@@ -36,9 +36,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from runner.evolution import runs as evolution_runs
 from runner.config.schema_body import body_modules
 from runner.config.schema_execution import parse_scheduler
+from runner.evolution import runs as evolution_runs
 
 ATTEMPT = "ATTEMPT"  # in the top run directory while runs are out on the workers
 _POLL_S = 0.2

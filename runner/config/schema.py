@@ -21,16 +21,21 @@ from ctrnn.settings import Settings as _CTRNNSettings
 from runner.config import loader as _config
 from runner.config import sweep as config_sweep
 from runner.config.loader import meta
-from runner.experiments import (
-    EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS, TABLES, ignored_keys,
-)  # fmt: skip
-from runner.evolution.genome import STRATEGIES
 from runner.config.schema_body import Physics
 from runner.config.schema_execution import Execution
 from runner.config.schema_modulation import CoefSchedule, Modulation, as_schedule, speeds_per_knot
 from runner.config.schema_networks import NTU as _NTU
 from runner.config.schema_networks import Census, CensusSetting, Fig1, Fig2  # noqa: F401 (re-exported)
 from runner.config.schema_sensors import Feedback, Sensors
+from runner.evolution.genome import STRATEGIES
+from runner.experiments import (
+    EPISODE_KINDS,
+    EVOLUTION_KINDS,
+    EXPERIMENTS,
+    SWEEP_KINDS,
+    TABLES,
+    ignored_keys,
+)  # fmt: skip
 
 _CTRNN_DEFAULTS = _CTRNNSettings()  # ctrnn owns the defaults of dt and coef
 MAX_EPISODE_STEPS = 2**30  # physics steps; warm-up and launch bounds add to it in int32
@@ -116,7 +121,8 @@ class CTRNN:
         default=_CTRNN_DEFAULTS.coef,
         metadata=meta(
             doc="bias adaptation rate (Eq. 4), applied per Euler step; or a schedule over "
-            "episode time, {times = [0, 4], values = [0.3, 0.6]} (runner/config/schema_modulation.py)",
+            "episode time, {times = [0, 4], values = [0.3, 0.6]} "
+            "(runner/config/schema_modulation.py)",
             unit="1/step",
             ge=0,
         ),
@@ -328,7 +334,9 @@ class Analysis:
     )
     walker_steps: int = field(
         default=6,
-        metadata=meta(doc="alternating steps (touchdowns) a walker needs (runner.measure.gait)", ge=1),
+        metadata=meta(
+            doc="alternating steps (touchdowns) a walker needs (runner.measure.gait)", ge=1
+        ),
     )
     lunge_distance: float = field(
         default=0.25,
@@ -551,7 +559,9 @@ def table_warnings(path: str | Path, cfg: Config, overrides=()) -> list[str]:
     for key, why in ignored_keys(kind, cfg).items():
         table, _, name = key.partition(".")
         if key in set_keys or name in (raw.get(table) or {}):
-            lines.append(f"{path}: warning: {key} has no effect on experiment.kind {kind!r} ({why})")
+            lines.append(
+                f"{path}: warning: {key} has no effect on experiment.kind {kind!r} ({why})"
+            )
     return lines
 
 

@@ -138,6 +138,7 @@ class Physics:
         default=_physics_api.DEFAULT_MAX_CONTACTS,
         metadata=meta(doc="contact points per biped before an overflow error", ge=1),
     )
+
     @property
     def body(self) -> Body:
         """The registered ``Body`` that ``biped`` names."""

@@ -372,7 +372,9 @@ def kernel_episode(
             settings.coef = coef0
             for t in range(n_warmup):
                 step = ti.cast(t, ti.u32)
-                y, bias = ctrnn_kernels.func_step(y, bias, weight, rate, inp, settings, net_id, step)
+                y, bias = ctrnn_kernels.func_step(
+                    y, bias, weight, rate, inp, settings, net_id, step
+                )
             func_forward_kinematics(model, state, i_e)
             com0 = func_com(model, state, i_e)
             h_point = func_height_point(state, i_e, com0, height_ref)

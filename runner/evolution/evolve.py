@@ -26,12 +26,11 @@ from dataclasses import dataclass
 import numpy as np
 
 import ctrnn
-from runner.evolution import ga
-from runner.evolution import genome
-from runner.evolution.episode import END_ERROR, END_HIGH, END_LOW, END_TIME, Evaluator
-from runner.experiments import networks
 from runner.config.schema import dump_config, same_config
 from runner.config.schema_execution import without_execution
+from runner.evolution import ga, genome
+from runner.evolution.episode import END_ERROR, END_HIGH, END_LOW, END_TIME, Evaluator
+from runner.experiments import networks
 
 CHECKPOINT = "checkpoint.npz"
 GENERATIONS_CSV = "generations.csv"

@@ -34,8 +34,8 @@ from typing import Any
 
 from runner import saved
 from runner.config import sweep as config_sweep
-from runner.rundir import CONFIG, MANIFEST, RESULTS, RunDir, new_manifest, now_iso
 from runner.config.schema import dump_config, sweep_points
+from runner.rundir import CONFIG, MANIFEST, RESULTS, RunDir, new_manifest, now_iso
 
 POINTS = "points"
 GENERATIONS_CSV = "generations.csv"

@@ -81,7 +81,8 @@ IGNORED: dict[str, dict[str, tuple[Callable[[Any], bool] | None, str]]] = {
         **_NETWORK_ONLY,
         "ctrnn.noise_variance": (None, "fig2.variances gives the noise"),
         "fig1.n_initial_states": (
-            None, "Fig. 2 runs the first fig2.runs_per_variance of Fig. 1's initial states"
+            None,
+            "Fig. 2 runs the first fig2.runs_per_variance of Fig. 1's initial states",
         ),
     },
     "feedback": {

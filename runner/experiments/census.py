@@ -27,9 +27,9 @@ import dataclasses
 import numpy as np
 
 import ctrnn
-from runner.see import figures
-from runner.experiments import networks
 from runner.config.schema import Config, steps
+from runner.experiments import networks
+from runner.see import figures
 
 _CHUNK = 20_000  # networks x starts per launch: bounds memory, paces the progress line
 

@@ -33,14 +33,14 @@ import dataclasses
 import numpy as np
 
 from runner.cluster import client as cluster
-from runner.measure import gait
-from runner.see import replay
+from runner.config.schema_sensors import controller_sensors
 from runner.evolution import sweep
 from runner.evolution.episode import END_NAMES, END_TIME
 from runner.evolution.evolve import Evolution, expand_runs
-from runner.rundir import RESULTS, RunDir
-from runner.config.schema_sensors import controller_sensors
+from runner.measure import gait
 from runner.measure.stats import mann_whitney_u
+from runner.rundir import RESULTS, RunDir
+from runner.see import replay
 
 REPLAYS = "replays"
 TRANSITION = "transition"

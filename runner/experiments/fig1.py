@@ -22,10 +22,10 @@ from __future__ import annotations
 import numpy as np
 
 import ctrnn
+from runner.config.schema import Config, steps
+from runner.experiments import networks
 from runner.measure import analysis
 from runner.see import figures
-from runner.experiments import networks
-from runner.config.schema import Config, steps
 
 VARIANTS = ("center_crossing", "adaptive")
 

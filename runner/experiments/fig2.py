@@ -18,10 +18,10 @@ from __future__ import annotations
 import numpy as np
 
 import ctrnn
+from runner.config.schema import Config, steps
+from runner.experiments import fig1, networks
 from runner.measure import analysis
 from runner.see import figures
-from runner.experiments import fig1, networks
-from runner.config.schema import Config, steps
 
 
 def _runs(cfg: Config, params: ctrnn.Params, starts: np.ndarray, k_var: int, variance: float):

@@ -27,13 +27,12 @@ import dataclasses
 
 import numpy as np
 
-from runner.measure import analysis
-from runner.measure import gait
-from runner.see import replay
-from runner.evolution.evolve import score, segment_walked
-from runner.evolution.evolve import segments as segments_of
 from runner.config.schema import steps as steps_of
 from runner.config.schema_modulation import CoefSchedule, constant, resolve_path
+from runner.evolution.evolve import score, segment_walked
+from runner.evolution.evolve import segments as segments_of
+from runner.measure import analysis, gait
+from runner.see import replay
 
 MIN_WINDOW_S = 1.0  # s: a shorter window (a fall soon after a change) gives no numbers
 

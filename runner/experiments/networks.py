@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 import ctrnn
-from runner.measure import analysis
 from runner.config.schema import Config, steps
+from runner.measure import analysis
 
 # Purposes keep the random streams of different draws apart.
 STREAM_CANDIDATE = 1

@@ -34,14 +34,14 @@ import numpy as np
 import ctrnn
 from runner import saved
 from runner.cluster import client as cluster
-from runner.evolution import genome, sweep
-from runner.measure import analysis, gait
-from runner.see import figures, figures_evolution, replay, trajectory
+from runner.config.schema_modulation import coef_label
 from runner.config.sweep import dirname
+from runner.evolution import genome, sweep
 from runner.evolution.episode import END_NAMES
 from runner.evolution.evolve import Evolution, expand_runs
 from runner.experiments import networks, table2
-from runner.config.schema_modulation import coef_label
+from runner.measure import analysis, gait
+from runner.see import figures, figures_evolution, replay, trajectory
 
 REPLAYS = "replays"
 

@@ -22,10 +22,10 @@ import numpy as np
 
 from runner import saved
 from runner.cluster import client as cluster
-from runner.see import figures_evolution
-from runner.measure import stats
-from runner.evolution.evolve import HISTORY_COLUMNS, Evolution
 from runner.config.schema_modulation import coef_label
+from runner.evolution.evolve import HISTORY_COLUMNS, Evolution
+from runner.measure import stats
+from runner.see import figures_evolution
 
 PAPER = {  # Table 2: mean and standard deviation over 50 runs at generation 120
     "random": {"best": (1.538, 0.498), "average": (1.282, 0.436)},

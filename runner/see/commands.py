@@ -234,8 +234,8 @@ def _champion_and_config(args):
 def _load_or_report(command: str, load):
     """``load()``, or None after printing its error (a bad directory, champion or config)."""
     from runner import saved
-    from runner.see import replay
     from runner.config.loader import ConfigError
+    from runner.see import replay
 
     try:
         return load()
@@ -306,8 +306,8 @@ def _fmt_period(period) -> str:
 def cmd_champion(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from runner.see import replay
     from runner.rundir import RunDir
+    from runner.see import replay
     from runner.taichi_env import init_taichi
 
     out = Path(args.out)

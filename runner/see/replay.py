@@ -258,8 +258,8 @@ def frames(cfg, champ: Champion, evaluator):
 def gait_of(cfg, champ: Champion, evaluator, ended: int | None = None, traj=None) -> dict:
     """The champion's gait (``runner.measure.gait.measure``) and its class, from its replayed
     frames (``traj``, or re-simulated)."""
-    from runner.measure import gait
     from runner.evolution.episode import END_NAMES, END_TIME
+    from runner.measure import gait
 
     if traj is None:
         traj = frames(cfg, champ, evaluator)
@@ -410,9 +410,8 @@ def replay(
     """Re-simulate a champion of a run directory (``select``) or of a champion file
     (``source`` a ``.toml``); write its ``.rrd``, trajectory ``.npz`` and ``gait.json``
     (``_outputs``). Returns what was done (fitness replayed and recorded, the gait)."""
-    from runner.see import recording
-    from runner.see import trajectory
     from runner.rundir import RunDir
+    from runner.see import recording, trajectory
 
     source = Path(source)
     is_file = source.is_file()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import textwrap
-
 import warnings
 
 import pytest
@@ -16,7 +15,9 @@ def warm_kernels():
     """The shared episode kernels, compiled by the warm-up subprocesses: wait for them
     before the first runner test (``tests/warm.py``)."""
     for line in warm.wait():
-        warnings.warn(f"kernel warm-up failed (the tests compile for themselves): {line}")
+        warnings.warn(
+            f"kernel warm-up failed (the tests compile for themselves): {line}", stacklevel=1
+        )
 
 
 @pytest.fixture

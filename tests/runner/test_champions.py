@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runner.see import replay
 from runner.evolution.episode import END_LOW, END_TIME
+from runner.see import replay
 
 CHAMPIONS = sorted(
     (Path(__file__).resolve().parents[2] / "experiments" / "champions").glob("*.toml")

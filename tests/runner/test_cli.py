@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from runner import cli
+from runner.config.schema import load_config
 from runner.experiments import EXPERIMENTS
 from runner.progress import Progress, format_duration
-from runner.config.schema import load_config
 
 ROOT = Path(__file__).resolve().parents[2]
 GOOD = '[experiment]\nkind = "tiny"\nseed = 3\n\n[ctrnn]\nn_neurons = 4\n'

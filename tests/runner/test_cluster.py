@@ -28,13 +28,13 @@ import pytest
 from runner import cli
 from runner.cluster import client as cluster
 from runner.cluster import worker as cluster_worker
+from runner.config.schema import load_config
+from runner.config.schema_execution import Execution
 from runner.evolution import runs as evolution_runs
 from runner.evolution.evolve import CHECKPOINT, Evolution
 from runner.evolution.runs import RUNS
 from runner.progress import Progress
 from runner.rundir import RunDir
-from runner.config.schema import load_config
-from runner.config.schema_execution import Execution
 from tests.runner.test_evolution import _checkpoint_generation
 from tests.runner.toy import toy
 

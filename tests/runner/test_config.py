@@ -10,8 +10,8 @@ import pytest
 
 from runner.config import loader as cfgmod
 from runner.config.loader import ConfigError, meta
-from runner.experiments import EXPERIMENTS
 from runner.config.schema import CTRNN, Config, Experiment, dump_config, load_config
+from runner.experiments import EXPERIMENTS
 from tests.runner.config_files import errors
 
 HEAD = '[experiment]\nkind = "fig1_initial_conditions"\n'

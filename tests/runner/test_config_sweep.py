@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import textwrap
 
-from runner.config.sweep import label_value
 from runner.config.schema import dump_config, load_config, sweep_points
+from runner.config.sweep import label_value
 from tests.runner.config_files import errors
 
 HEAD = '[experiment]\nkind = "paper_evolution"\n'

@@ -21,8 +21,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from runner.config.schema import dump_config, load_config
+from runner.config.schema_modulation import CoefSchedule
 from runner.evolution import genome
-from runner.see import replay
 from runner.evolution.episode import END_ERROR, END_HIGH, END_LOW, END_TIME
 from runner.evolution.evolve import (
     CHECKPOINT,
@@ -36,8 +37,7 @@ from runner.evolution.evolve import (
 from runner.experiments import table2
 from runner.progress import Progress
 from runner.rundir import RunDir
-from runner.config.schema import dump_config, load_config
-from runner.config.schema_modulation import CoefSchedule
+from runner.see import replay
 from tests.bodies import CPG
 from tests.runner.toy import toy
 
@@ -380,7 +380,8 @@ def _fresh_process(cfg, nets, index, tmp: Path) -> dict:
         "init_taichi(quiet=True)\n"
         "cfg = load_config('cfg.toml')\n"
         "n = np.load('nets.npz')\n"
-        "r = Evaluator(cfg, cfg.evolution.batch_bipeds).evaluate(n['w'], n['tau'], n['b'], n['a'])\n"
+        "ev = Evaluator(cfg, cfg.evolution.batch_bipeds)\n"
+        "r = ev.evaluate(n['w'], n['tau'], n['b'], n['a'])\n"
         "np.savez('out.npz', **r)\n"
     )
     env = {**os.environ, "PYTHONPATH": str(ROOT)}

@@ -7,11 +7,10 @@ import numpy as np
 import pytest
 
 import ctrnn
-from runner.evolution import ga
-from runner.evolution import genome
-from runner.measure import stats
 from runner.config.loader import ConfigError
 from runner.config.schema import load_config
+from runner.evolution import ga, genome
+from runner.measure import stats
 
 _WR, _BR, _TAU = 16.0, 16.0, (0.5, 5.0)
 

@@ -28,10 +28,12 @@ import numpy as np
 import pytest
 
 from runner import cli
-from runner.experiments import TABLES
 from runner.config.schema import Config
+from runner.experiments import TABLES
+from tests.runner.toy import KERNEL_TABLES
 
-EVOLUTION_TOY = """
+EVOLUTION_TOY = (
+    """
 [ctrnn]
 n_neurons = 2
 [evolution]
@@ -41,16 +43,9 @@ population = 6
 generations = 2
 batch_bipeds = 48
 mutation_probability = 0.5
-[physics]
-biped = "chain"
-[coupling]
-mapping = "velocity"
-[fitness]
-episode = 0.3
-warmup_steps = 10
-height_lo = 0.8
-height_hi = 1.1
 """
+    + KERNEL_TABLES
+)  # the toys' body and episode: their compiled kernel
 NETWORK_TOY = """
 [ctrnn]
 n_neurons = 6
@@ -265,5 +260,6 @@ def test_each_key_changes_the_results_or_is_refused(kind, tmp_path):
         if status == 0 and f"warning: {key} has no effect" in err:
             continue  # accepted with a warning that it does nothing here
         if status != 0 or got == base:
-            idle.append(f"{key}={value}" + (f" (exit {status}: {err.strip()[-200:]})" if status else ""))
+            why = f" (exit {status}: {err.strip()[-200:]})" if status else ""
+            idle.append(f"{key}={value}{why}")
     assert not idle, f"{kind}: keys that changed nothing: {idle}"

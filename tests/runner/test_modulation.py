@@ -23,12 +23,12 @@ from ctrnn import reference
 from ctrnn.api import Params, sigmoid
 from ctrnn.settings import Settings
 from runner import cli
-from runner.see import replay
 from runner.config.loader import ConfigError
-from runner.evolution.episode import EpisodeSettings, func_coef_at
-from runner.experiments import modulation
 from runner.config.schema import dump_config, load_config
 from runner.config.schema_modulation import MAX_KNOTS, CoefSchedule, constant
+from runner.evolution.episode import EpisodeSettings, func_coef_at
+from runner.experiments import modulation
+from runner.see import replay
 from tests.runner.toy import evolve, toy
 
 TOY = toy(5, strategies='["center_crossing", "adaptive"]', runs=1, generations=2)

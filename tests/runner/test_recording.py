@@ -10,10 +10,9 @@ from rerun.chunk import RrdReader
 
 from physics.model import build_model, quat_to_mat
 from runner import cli, saved
-from runner.see import recorders
-from runner.see import recording
 from runner.experiments import EXPERIMENTS
 from runner.rundir import RunDir
+from runner.see import recorders, recording
 from tests.runner.biped_synth import synthetic_walk
 from tests.runner.saved_runs import census_run, evolution_run, fig1_run, fig2_run
 

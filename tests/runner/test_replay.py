@@ -14,12 +14,11 @@ import numpy as np
 import pytest
 
 from runner import cli, saved
-from runner.see import replay
-from runner.see import trajectory
 from runner.config.loader import ConfigError
+from runner.config.schema import dump_config, load_config
 from runner.evolution.episode import END_TIME
 from runner.rundir import RunDir
-from runner.config.schema import dump_config, load_config
+from runner.see import replay, trajectory
 from tests.runner.saved_runs import evolution_run
 from tests.runner.toy import evolve, toy
 

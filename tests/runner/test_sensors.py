@@ -1,5 +1,5 @@
-"""Sensory feedback (runner.config.schema_sensors, runner.evolution.episode.func_sensors) and the feedback
-experiment.
+"""Sensory feedback (runner.config.schema_sensors, runner.evolution.episode.func_sensors) and
+the feedback experiment.
 
 The readings are checked against the body's state on the real simple biped (a small
 test kernel around ``func_sensors``); the closed loop against the open loop on the toy
@@ -18,11 +18,11 @@ import taichi as ti
 
 from physics.model import build_model
 from runner import cli, saved
-from runner.see import replay
 from runner.config.loader import ConfigError
-from runner.evolution.episode import EpisodeSettings, func_sensors
 from runner.config.schema import load_config
 from runner.config.schema_sensors import MAX_SENSORS, SENSORS, Sensors
+from runner.evolution.episode import EpisodeSettings, func_sensors
+from runner.see import replay
 from tests.runner.toy import KERNEL_TABLES, evolve, toy
 
 SLOPE_RAD = np.deg2rad(8.6)

@@ -41,11 +41,11 @@ def toy(
 def evolve(root, text: str):
     """(config, run directory path) of the toy ``text`` evolved in ``root/run`` by the
     evaluator the replays use (``runner.see.replay.make_evaluator``: one per process)."""
-    from runner.see import replay
+    from runner.config.schema import dump_config, load_config
     from runner.evolution.evolve import Evolution
     from runner.progress import Progress
     from runner.rundir import RunDir, new_manifest
-    from runner.config.schema import dump_config, load_config
+    from runner.see import replay
 
     (root / "toy.toml").write_text(text)
     cfg = load_config(root / "toy.toml")
