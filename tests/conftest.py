@@ -8,18 +8,32 @@ from tests import warm
 
 @pytest.fixture(scope="session", autouse=True)
 def taichi_cpu(request):
-    """Initialise Taichi once for the whole session, as ``cpg`` does
-    (``runner.taichi_env.init_taichi``: CPU, every core, the offline cache). When runner
-    tests that use them were collected, the shared evaluators are allocated first and their kernels
-    compiled in subprocesses meanwhile (``tests/warm.py``)."""
+    """Initialise Taichi once for the session, as ``cpg`` does
+    (``runner.taichi_env.init_taichi``: CPU, every core, the offline cache). When tests
+    that use the shared episode kernels were collected, subprocesses compile them
+    meanwhile (``tests/warm.py``; the runner tests then start Taichi again to load them)."""
     from runner.taichi_env import init_taichi
 
     init_taichi(quiet=True)
     if any(warm.uses_shared_kernels(item.nodeid) for item in request.session.items):
-        warm.allocate()
         warm.start()
     yield
     warm.wait()
+
+
+_SIMS: dict[tuple[str, int], object] = {}
+
+
+def _shared_sim(kind: str, n_envs: int):
+    """One simulator per body for the session, or per Taichi start (``tests/warm.py``
+    starts Taichi again before the runner tests)."""
+    from physics.api import BipedSim
+    from physics.model import build_model
+
+    key = (kind, warm.generation())
+    if key not in _SIMS:
+        _SIMS[key] = BipedSim(build_model(kind), n_envs)
+    return _SIMS[key]
 
 
 def _restore(sim) -> None:
@@ -34,32 +48,18 @@ def _restore(sim) -> None:
     sim.reset()
 
 
-@pytest.fixture(scope="session")
-def _simple_sim():
-    from physics.api import BipedSim
-    from physics.model import build_model
-
-    return BipedSim(build_model("simple"), 8)
-
-
-@pytest.fixture(scope="session")
-def _box_sim():
-    from physics.api import BipedSim
-    from physics.model import build_model
-
-    return BipedSim(build_model("box"), 1)
-
-
 @pytest.fixture
-def simple(_simple_sim):
+def simple():
     """8 simple bipeds, shared by the session (each BipedSim compiles its own step kernel,
     about 40 s), restored to the defaults after every test."""
-    yield _simple_sim
-    _restore(_simple_sim)
+    sim = _shared_sim("simple", 8)
+    yield sim
+    _restore(sim)
 
 
 @pytest.fixture
-def box(_box_sim):
+def box():
     """One free box, shared by the session like ``simple``."""
-    yield _box_sim
-    _restore(_box_sim)
+    sim = _shared_sim("box", 1)
+    yield sim
+    _restore(sim)

@@ -6,20 +6,25 @@ its own episode kernel (its fields are its own, 77 s cold for the toy chain body
 134 s for the simple biped on this machine); Taichi's offline cache key holds the ids of
 the SNode trees of those fields and the compile config (the thread count is part of it),
 so a process loads a cached kernel only if it allocated the same fields in the same order
-under the same config; and Taichi writes the cache only when a process exits.
+under the same config; Taichi writes the cache only when a process exits, and reads its
+index only when it starts.
 
-So the session allocates its shared evaluators first, in the order ``allocate`` gives
-(``tests/conftest.py``), and starts two subprocesses (``start``):
+So, when the session collected tests that use them (``USERS``), it starts three
+subprocesses at once (``start``), which allocate the evaluators in a fixed order
+(``allocate``), run one episode on each (the compile) and exit (the cache is written):
 
-- ``python -m tests.warm``: the same allocations, one episode on each (the compile),
-  exit (the cache is written);
-- ``python -m tests.warm --threads 1 --toy``: the toy's kernel at one thread, which the
+- ``python -m tests.warm --champion``: the simple biped's kernel (the committed champions);
+- ``python -m tests.warm --toy``: the toy chain's kernel (the toys of the runner tests);
+- ``python -m tests.warm --toy --threads 1``: the toy's kernel at one thread, which the
   Dask workers (one thread each) and the one-thread ``cpg`` subprocesses load.
 
-The runner tests wait for both (``wait``, ``tests/runner/conftest.py``) and then load the
-kernels instead of compiling them. A ``cpg run`` of a toy allocates the toy evaluator
-first too, so the tests' ``cpg`` subprocesses load it from the cache. When a warm-up
-fails, the tests compile for themselves (slower, same results) and it is reported.
+Meanwhile the session runs the CTRNN and physics tests. Taichi reads its cache's index
+only when it starts, so before the first runner test the session waits for the warm-ups,
+starts Taichi again (``restart_taichi``; the physics fixtures are rebuilt after it) and
+allocates the evaluators as the warm-ups did (``tests/runner/conftest.py``): they load.
+A ``cpg run`` of a toy allocates the toy evaluator first too, so the tests' ``cpg``
+subprocesses and workers load it as well. When a warm-up fails, the tests compile for
+themselves (slower, same results) and it is reported.
 """
 
 from __future__ import annotations
@@ -62,16 +67,39 @@ def toy_config():
         return load_config(path)
 
 
-def allocate(toy_only: bool = False) -> list:
+def allocate(toy: bool = True, champion: bool = True) -> list:
     """The shared evaluators (``runner.see.replay.make_evaluator``'s, so every test that asks
     for one of their body and capacity gets them), allocated in a fixed order."""
     import tests.bodies  # noqa: F401 (the chain body)
     from runner.see import replay
 
-    evaluators = [replay.make_evaluator(toy_config())]
-    if not toy_only:
+    evaluators = [replay.make_evaluator(toy_config())] if toy else []
+    if champion:
         evaluators.append(replay.make_evaluator(replay.load_champion_file(CHAMPION)[0]))
     return evaluators
+
+
+_GENERATION = [0]
+
+
+def generation() -> int:
+    """How often ``restart_taichi`` ran (objects of an earlier Taichi start are dead)."""
+    return _GENERATION[0]
+
+
+def restart_taichi() -> None:
+    """``ti.reset()`` (which writes this process's compiled kernels into the cache) and
+    ``init_taichi`` again, which reads the cache's index anew."""
+    import taichi as ti
+
+    from runner import taichi_env
+    from runner.see import replay
+
+    ti.reset()
+    replay._EVALUATORS.clear()  # (evaluators of the earlier start are dead)
+    taichi_env._initialised.clear()
+    taichi_env.init_taichi(quiet=True)
+    _GENERATION[0] += 1
 
 
 def start() -> None:
@@ -79,7 +107,7 @@ def start() -> None:
     if _PROCS:
         return
     env = {**os.environ, "PYTHONPATH": str(ROOT), "ENABLE_TAICHI_HEADER_PRINT": "0"}
-    for args in ([], ["--threads", "1", "--toy"]):
+    for args in (["--champion"], ["--toy"], ["--toy", "--threads", "1"]):
         cmd = [sys.executable, "-m", "tests.warm", *args]
         proc = subprocess.Popen(
             cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
@@ -106,10 +134,11 @@ def main(argv=None) -> int:
 
     a = argparse.ArgumentParser()
     a.add_argument("--threads", type=int, default=0)
-    a.add_argument("--toy", action="store_true", help="only the toy's kernel")
+    a.add_argument("--toy", action="store_true", help="the toy's kernel")
+    a.add_argument("--champion", action="store_true", help="the simple biped's kernel")
     args = a.parse_args(argv)
     init_taichi(args.threads, quiet=True)
-    for ev in allocate(toy_only=args.toy):
+    for ev in allocate(toy=args.toy, champion=args.champion):
         n = ev.n_neurons
         ev.evaluate(np.zeros((1, n, n)), np.ones((1, n)), np.zeros((1, n)), np.ones(1, np.int32))
     return 0

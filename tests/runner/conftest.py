@@ -11,13 +11,18 @@ from tests import warm
 
 
 @pytest.fixture(scope="session", autouse=True)
-def warm_kernels():
-    """The shared episode kernels, compiled by the warm-up subprocesses: wait for them
-    before the first runner test (``tests/warm.py``)."""
+def warm_kernels(request):
+    """Before the first runner test: wait for the warm-up subprocesses, start Taichi again
+    (it reads its offline cache's index only when it starts) and allocate the shared
+    evaluators as the warm-ups did, so that their kernels load (``tests/warm.py``)."""
+    if not any(warm.uses_shared_kernels(item.nodeid) for item in request.session.items):
+        return
     for line in warm.wait():
         warnings.warn(
             f"kernel warm-up failed (the tests compile for themselves): {line}", stacklevel=1
         )
+    warm.restart_taichi()
+    warm.allocate()
 
 
 @pytest.fixture

@@ -16,15 +16,23 @@ EXPERIMENTS = ROOT / "experiments"
 
 TOY = {
     "fig1_initial_conditions.toml": [
-        "fig1.n_initial_states=12", "fig1.search_seeds=300", "fig1.transient=200",
+        "fig1.n_initial_states=12",
+        "fig1.search_seeds=300",
+        "fig1.transient=200",
         "fig1.window=60",
     ],
     "fig2_noise.toml": [
-        "fig1.search_seeds=300", "fig1.transient=200", "fig1.window=60",
-        "fig2.runs_per_variance=2", "fig2.transient=200", "fig2.window=100",
+        "fig1.search_seeds=300",
+        "fig1.transient=200",
+        "fig1.window=60",
+        "fig2.runs_per_variance=2",
+        "fig2.transient=200",
+        "fig2.window=100",
     ],
     "oscillation_census.toml": [
-        "census.n_networks=40", "census.n_initial_states=2", "census.transient=100",
+        "census.n_networks=40",
+        "census.n_initial_states=2",
+        "census.transient=100",
         "census.window=20",
     ],
 }
