@@ -10,8 +10,8 @@ from tests import warm
 def taichi_cpu(request):
     """Initialise Taichi once for the session, as ``cpg`` does
     (``runner.taichi_env.init_taichi``: CPU, every core, the offline cache). When tests
-    that use the shared episode kernels were collected, subprocesses compile them
-    meanwhile (``tests/warm.py``; the runner tests then start Taichi again to load them)."""
+    that start processes which load the toy's episode kernel were collected, subprocesses
+    compile it meanwhile (``tests/warm.py``)."""
     from runner.taichi_env import init_taichi
 
     init_taichi(quiet=True)
@@ -19,21 +19,6 @@ def taichi_cpu(request):
         warm.start()
     yield
     warm.wait()
-
-
-_SIMS: dict[tuple[str, int], object] = {}
-
-
-def _shared_sim(kind: str, n_envs: int):
-    """One simulator per body for the session, or per Taichi start (``tests/warm.py``
-    starts Taichi again before the runner tests)."""
-    from physics.api import BipedSim
-    from physics.model import build_model
-
-    key = (kind, warm.generation())
-    if key not in _SIMS:
-        _SIMS[key] = BipedSim(build_model(kind), n_envs)
-    return _SIMS[key]
 
 
 def _restore(sim) -> None:
@@ -48,18 +33,32 @@ def _restore(sim) -> None:
     sim.reset()
 
 
+@pytest.fixture(scope="session")
+def _simple_sim():
+    from physics.api import BipedSim
+    from physics.model import build_model
+
+    return BipedSim(build_model("simple"), 8)
+
+
+@pytest.fixture(scope="session")
+def _box_sim():
+    from physics.api import BipedSim
+    from physics.model import build_model
+
+    return BipedSim(build_model("box"), 1)
+
+
 @pytest.fixture
-def simple():
+def simple(_simple_sim):
     """8 simple bipeds, shared by the session (each BipedSim compiles its own step kernel,
     about 40 s), restored to the defaults after every test."""
-    sim = _shared_sim("simple", 8)
-    yield sim
-    _restore(sim)
+    yield _simple_sim
+    _restore(_simple_sim)
 
 
 @pytest.fixture
-def box():
+def box(_box_sim):
     """One free box, shared by the session like ``simple``."""
-    sim = _shared_sim("box", 1)
-    yield sim
-    _restore(sim)
+    yield _box_sim
+    _restore(_box_sim)

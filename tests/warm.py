@@ -1,30 +1,27 @@
-"""The episode kernels the test session shares, compiled by subprocesses while the
-session's first tests run.
+"""The toy's episode kernel for the processes the tests start, compiled by subprocesses
+while the session's first tests run.
 
-Why this is needed (measured, bench/RESULTS.md "Compile"): every ``Evaluator`` compiles
-its own episode kernel (its fields are its own, 77 s cold for the toy chain body and
-134 s for the simple biped on this machine); Taichi's offline cache key holds the ids of
-the SNode trees of those fields and the compile config (the thread count is part of it),
-so a process loads a cached kernel only if it allocated the same fields in the same order
-under the same config; Taichi writes the cache only when a process exits, and reads its
-index only when it starts.
+Why (measured, bench/RESULTS.md "Compile"): every ``Evaluator`` compiles its own episode
+kernel (77 s cold for the toy chain body on this machine). Taichi's offline cache key holds
+the ids of the SNode trees of its fields and the compile config (the thread count is part
+of it). Taichi writes the cache only when a process exits, and reads its index only when
+a process starts. So a kernel this session compiles is of no use to the processes it
+starts. And a process loads a cached kernel only if it allocated the same fields first.
 
-So, when the session collected tests that use them (``USERS``), it starts three
-subprocesses at once (``start``), which allocate the evaluators in a fixed order
-(``allocate``), run one episode on each (the compile) and exit (the cache is written):
+The runner tests start such processes: ``cpg run`` subprocesses, a fresh process that
+builds its own evaluator, and Dask workers (one thread each). Each allocates the toy's
+evaluator first. So, when the session collected one of the ``USERS`` modules, two
+subprocesses do the same at once (``start``), run one episode (the compile) and exit
+(the cache is written):
 
-- ``python -m tests.warm --champion``: the simple biped's kernel (the committed champions);
-- ``python -m tests.warm --toy``: the toy chain's kernel (the toys of the runner tests);
-- ``python -m tests.warm --toy --threads 1``: the toy's kernel at one thread, which the
-  Dask workers (one thread each) and the one-thread ``cpg`` subprocesses load.
+- ``python -m tests.warm``: the toy's kernel at every core;
+- ``python -m tests.warm --threads 1``: at one thread, for the workers and the one-thread
+  ``cpg`` subprocesses.
 
-Meanwhile the session runs the CTRNN and physics tests. Taichi reads its cache's index
-only when it starts, so before the first runner test the session waits for the warm-ups,
-starts Taichi again (``restart_taichi``; the physics fixtures are rebuilt after it) and
-allocates the evaluators as the warm-ups did (``tests/runner/conftest.py``): they load.
-A ``cpg run`` of a toy allocates the toy evaluator first too, so the tests' ``cpg``
-subprocesses and workers load it as well. When a warm-up fails, the tests compile for
-themselves (slower, same results) and it is reported.
+The runner tests wait for both (``wait``, ``tests/runner/conftest.py``). The session
+itself compiles its own evaluators as it needs them: they load from the cache the next
+time the same tests run, since their allocation order is the same. When a warm-up fails,
+the processes compile for themselves (slower, same results), and it is reported.
 """
 
 from __future__ import annotations
@@ -37,18 +34,11 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-CHAMPION = ROOT / "experiments" / "champions" / "fig6_flat_walker.toml"
 _PROCS: list[tuple[list[str], subprocess.Popen]] = []
 _ERRORS: dict[int, list[str]] = {}  # pid -> the last line of its stderr
 
-
-# The test modules that evolve the toy or replay simple-biped champions in process (or
-# start cpg processes and Dask workers that do): a session that runs none of them warms
-# nothing.
-USERS = (
-    "test_champions", "test_cluster", "test_evolution", "test_figures", "test_modulation",
-    "test_paper_experiments", "test_recording", "test_replay", "test_sensors",
-)  # fmt: skip
+# The test modules that start processes which evolve or evaluate the toy.
+USERS = ("test_cluster", "test_evolution")
 
 
 def uses_shared_kernels(nodeid: str) -> bool:
@@ -67,47 +57,12 @@ def toy_config():
         return load_config(path)
 
 
-def allocate(toy: bool = True, champion: bool = True) -> list:
-    """The shared evaluators (``runner.see.replay.make_evaluator``'s, so every test that asks
-    for one of their body and capacity gets them), allocated in a fixed order."""
-    import tests.bodies  # noqa: F401 (the chain body)
-    from runner.see import replay
-
-    evaluators = [replay.make_evaluator(toy_config())] if toy else []
-    if champion:
-        evaluators.append(replay.make_evaluator(replay.load_champion_file(CHAMPION)[0]))
-    return evaluators
-
-
-_GENERATION = [0]
-
-
-def generation() -> int:
-    """How often ``restart_taichi`` ran (objects of an earlier Taichi start are dead)."""
-    return _GENERATION[0]
-
-
-def restart_taichi() -> None:
-    """``ti.reset()`` (which writes this process's compiled kernels into the cache) and
-    ``init_taichi`` again, which reads the cache's index anew."""
-    import taichi as ti
-
-    from runner import taichi_env
-    from runner.see import replay
-
-    ti.reset()
-    replay._EVALUATORS.clear()  # (evaluators of the earlier start are dead)
-    taichi_env._initialised.clear()
-    taichi_env.init_taichi(quiet=True)
-    _GENERATION[0] += 1
-
-
 def start() -> None:
     """Start the warm-up subprocesses (once per session)."""
     if _PROCS:
         return
     env = {**os.environ, "PYTHONPATH": str(ROOT), "ENABLE_TAICHI_HEADER_PRINT": "0"}
-    for args in (["--champion"], ["--toy"], ["--toy", "--threads", "1"]):
+    for args in ([], ["--threads", "1"]):
         cmd = [sys.executable, "-m", "tests.warm", *args]
         proc = subprocess.Popen(
             cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
@@ -130,17 +85,18 @@ def wait() -> list[str]:
 def main(argv=None) -> int:
     import numpy as np
 
+    import tests.bodies  # noqa: F401 (the chain body)
+    from runner.evolution.episode import Evaluator
     from runner.taichi_env import init_taichi
 
     a = argparse.ArgumentParser()
     a.add_argument("--threads", type=int, default=0)
-    a.add_argument("--toy", action="store_true", help="the toy's kernel")
-    a.add_argument("--champion", action="store_true", help="the simple biped's kernel")
     args = a.parse_args(argv)
     init_taichi(args.threads, quiet=True)
-    for ev in allocate(toy=args.toy, champion=args.champion):
-        n = ev.n_neurons
-        ev.evaluate(np.zeros((1, n, n)), np.ones((1, n)), np.zeros((1, n)), np.ones(1, np.int32))
+    cfg = toy_config()
+    ev = Evaluator(cfg, cfg.evolution.batch_bipeds)  # the first allocation, as cpg run's
+    n = ev.n_neurons
+    ev.evaluate(np.zeros((1, n, n)), np.ones((1, n)), np.zeros((1, n)), np.ones(1, np.int32))
     return 0
 
 

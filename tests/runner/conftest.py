@@ -12,17 +12,14 @@ from tests import warm
 
 @pytest.fixture(scope="session", autouse=True)
 def warm_kernels(request):
-    """Before the first runner test: wait for the warm-up subprocesses, start Taichi again
-    (it reads its offline cache's index only when it starts) and allocate the shared
-    evaluators as the warm-ups did, so that their kernels load (``tests/warm.py``)."""
+    """Before the first runner test: wait for the warm-up subprocesses, so that the
+    processes the tests start load the toy's kernel (``tests/warm.py``)."""
     if not any(warm.uses_shared_kernels(item.nodeid) for item in request.session.items):
         return
     for line in warm.wait():
         warnings.warn(
             f"kernel warm-up failed (the tests compile for themselves): {line}", stacklevel=1
         )
-    warm.restart_taichi()
-    warm.allocate()
 
 
 @pytest.fixture

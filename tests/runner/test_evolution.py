@@ -57,8 +57,8 @@ def _one_thread(text: str) -> str:
 
 @pytest.fixture(scope="module")
 def toy(tmp_path_factory):
-    """(config, evaluator): the session's toy evaluator (``tests/warm.py``: its kernel
-    was compiled by a warm-up subprocess and is loaded from the offline cache)."""
+    """(config, evaluator): the process's toy evaluator (``runner.see.replay``'s, shared
+    with the other runner tests: one compile)."""
     cfg = toy_config(tmp_path_factory.mktemp("toy"))
     return cfg, replay.make_evaluator(cfg)
 
