@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from ctrnn.settings import ADAPTATION_RULES
 from ctrnn.settings import Settings as _CTRNNSettings
 from runner.config import loader as _config
 from runner.config import sweep as config_sweep
@@ -113,9 +114,12 @@ class CTRNN:
         default=(0.5, 5.0),
         metadata=meta(doc="time constants in [lo, hi]", unit=_NTU, gt=0, increasing=True),
     )
-    adaptation: Literal["literal", "relax"] = field(
+    adaptation: str = field(
         default="literal",
-        metadata=meta(doc="adaptive bias rule: literal (Eq. 4 as printed) or relax"),
+        metadata=meta(
+            doc="adaptive bias rule: literal (Eq. 4 as printed) or relax",
+            choices=ADAPTATION_RULES,
+        ),
     )
     coef: float | CoefSchedule = field(
         default=_CTRNN_DEFAULTS.coef,
