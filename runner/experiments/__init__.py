@@ -92,6 +92,13 @@ IGNORED: dict[str, dict[str, tuple[Callable[[Any], bool] | None, str]]] = {
         )
         for key in ("sensors.coef_slope_gain", "sensors.evolve_coef_gain")
     },
+    "modulation": {
+        "experiment.seed": (None, "replays of committed champions: nothing is drawn"),
+        "experiment.profile": (
+            None,
+            "the champion files bring their resolved configs; no profile is laid over them",
+        ),
+    },
     "oscillation_census": {
         "ctrnn.net_steps": _NETWORK_ONLY["ctrnn.net_steps"],
         "ctrnn.noise_variance": (None, "the census is noise-free"),

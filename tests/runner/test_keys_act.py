@@ -70,6 +70,18 @@ transient = 5.0
 window = 10.0
 settings = [{ n_neurons = 3, tau_range = [0.5, 5.0] }]
 """
+CHAMPIONS = Path(__file__).resolve().parents[2] / "experiments" / "champions"
+MODULATION_TOY = f"""
+[modulation]
+champions = ["{CHAMPIONS / "fig6_flat_walker.toml"}"]
+constants = [0.3, 0.35]
+episode = 2.0
+transient = 0.5
+strip = "up"
+[[modulation.schedules]]
+name = "up"
+coef = {{times = [0.0, 1.0], values = [0.3, 0.35]}}
+"""
 BASES = {
     "fig1_initial_conditions": NETWORK_TOY,
     "fig2_noise": NETWORK_TOY,
@@ -80,6 +92,7 @@ BASES = {
     "feedback": EVOLUTION_TOY
     + '[sensors]\ninputs = ["pitch"]\n[feedback]\ncontrollers = ["open_loop", "sensory"]\n'
     'tests = ["flat"]\n',
+    "modulation": MODULATION_TOY,
 }
 SLOW_KINDS = tuple(BASES)
 
@@ -100,6 +113,10 @@ CHANGES = {
     "feedback.controllers": '["open_loop", "surface"]',
     "feedback.tests": '["flat", "slope"]',
     "feedback.train": '"transition"',
+    "modulation.champions": f'["{CHAMPIONS / "fig7_slope_walker.toml"}"]',
+    "modulation.constants": "[0.3, 0.4]",
+    "modulation.settle_tolerance": "0.01",
+    "modulation.schedules": '[{name = "up", coef = {times = [0.0, 1.0], values = [0.3, 0.4]}}]',
     "fitness.target_speed": "0.5",
     "fitness.height_lo": "0.7",
     "fig2.period_tolerance": "0.001",
@@ -233,7 +250,7 @@ def test_the_matrix_covers_every_documented_key():
             if key in NO_RESULT or CHANGES.get(key, "") is None:
                 continue
             assert change_for(key, raw) is not None, f"{kind}: {key} has no change"
-    assert set(SLOW_KINDS) | {"modulation"} == set(TABLES)
+    assert set(SLOW_KINDS) == set(TABLES)
     assert set(NO_RESULT) <= every and set(CHANGES) <= every
     for kind, keys in NO_RESULT_IN.items():
         assert set(keys) <= set(documented_keys(kind)), kind
