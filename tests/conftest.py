@@ -15,7 +15,7 @@ def taichi_cpu(request):
     from runner.taichi_env import init_taichi
 
     init_taichi(quiet=True)
-    if any(warm.uses_shared_kernels(item.nodeid) for item in request.session.items):
+    if warm.wanted(request.session):
         warm.start()
     yield
     warm.wait()

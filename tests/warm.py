@@ -41,9 +41,12 @@ _ERRORS: dict[int, list[str]] = {}  # pid -> the last line of its stderr
 USERS = ("test_cluster", "test_evolution")
 
 
-def uses_shared_kernels(nodeid: str) -> bool:
-    """Whether the test ``nodeid`` is in one of the ``USERS`` modules."""
-    return nodeid.startswith("tests/runner/") and nodeid.split("/")[2].split(".")[0] in USERS
+def wanted(session) -> bool:
+    """Whether the pytest ``session`` collected a test of one of the ``USERS`` modules."""
+    return any(
+        item.nodeid.startswith("tests/runner/") and item.nodeid.split("/")[2].split(".")[0] in USERS
+        for item in session.items
+    )
 
 
 def toy_config():

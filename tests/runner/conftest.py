@@ -14,7 +14,7 @@ from tests import warm
 def warm_kernels(request):
     """Before the first runner test: wait for the warm-up subprocesses, so that the
     processes the tests start load the toy's kernel (``tests/warm.py``)."""
-    if not any(warm.uses_shared_kernels(item.nodeid) for item in request.session.items):
+    if not warm.wanted(request.session):
         return
     for line in warm.wait():
         warnings.warn(

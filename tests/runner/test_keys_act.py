@@ -18,8 +18,10 @@ key cannot be added without a row here.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
+import io
 import json
 import typing
 from pathlib import Path
@@ -28,6 +30,7 @@ import numpy as np
 import pytest
 
 from runner import cli
+from runner.config.loader import tomllib
 from runner.config.schema import Config
 from runner.experiments import TABLES
 from tests.runner.toy import KERNEL_TABLES
@@ -167,8 +170,12 @@ def documented_keys(kind: str) -> list[str]:
     return keys
 
 
+def _field(table: str, key: str) -> dataclasses.Field:
+    return next(f for f in _fields(_table_class(table)) if f.name == key)
+
+
 def _default(table: str, key: str):
-    f = next(f for f in _fields(_table_class(table)) if f.name == key)
+    f = _field(table, key)
     if f.default_factory is not dataclasses.MISSING:
         return f.default_factory()
     return None if f.default is dataclasses.MISSING else f.default
@@ -176,8 +183,7 @@ def _default(table: str, key: str):
 
 def _changed(table: str, key: str, value) -> str | None:
     """A --set value that differs from ``value`` within the key's bounds, by rule."""
-    f = next(f for f in _fields(_table_class(table)) if f.name == key)
-    m = f.metadata.get("cfg")
+    m = _field(table, key).metadata.get("cfg")
     if isinstance(value, bool):
         return "false" if value else "true"
     choices = m.valid_choices() if m is not None else None
@@ -212,9 +218,7 @@ def _fingerprint(out: Path) -> str:
     h = hashlib.sha256()
     for path in sorted(out.rglob("*")):
         rel = path.relative_to(out).as_posix()
-        if path.name == "results.json":
-            h.update(rel.encode() + path.read_bytes())
-        elif path.suffix == ".csv":
+        if path.name == "results.json" or path.suffix == ".csv":
             h.update(rel.encode() + path.read_bytes())
         elif path.suffix == ".npz":
             with np.load(path, allow_pickle=False) as data:
@@ -228,9 +232,6 @@ def _run(tmp: Path, kind: str, sets: list[str], name: str) -> tuple[int, str, st
     if not path.exists():
         path.write_text(f'[experiment]\nkind = "{kind}"\nseed = 5\n' + BASES[kind])
     out = tmp / name
-    import contextlib
-    import io
-
     err = io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
         status = cli.main(["run", str(path), "--out", str(out), "-q", *sets])
@@ -240,8 +241,6 @@ def _run(tmp: Path, kind: str, sets: list[str], name: str) -> tuple[int, str, st
 def test_the_matrix_covers_every_documented_key():
     """Each key of each kind has a change (by rule or in CHANGES) or a NO_RESULT reason,
     and the two lists name only keys that exist."""
-    import tomllib
-
     every = set()
     for kind in SLOW_KINDS:
         raw = tomllib.loads(BASES[kind])
@@ -259,8 +258,6 @@ def test_the_matrix_covers_every_documented_key():
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", SLOW_KINDS)
 def test_each_key_changes_the_results_or_is_refused(kind, tmp_path):
-    import tomllib
-
     status, base, err = _run(tmp_path, kind, [], "base")
     assert status == 0, err
     again = _run(tmp_path, kind, [], "again")[1]
