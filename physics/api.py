@@ -185,7 +185,8 @@ class StateFields:
         qvel Vector(n_dofs) (see physics/kinematics.py); errno i32 (0 ok, ERROR_NAMES).
     Inputs: joint_target_vel rad/s and joint_max_torque N m, [i_e, i_j]; joint_applied
         [i_e, i_j] N m, a torque applied at the hinge besides the motor (a spring actuator;
-        zero unless a caller sets it).
+        zero unless a caller sets it); body_mass_scale [i_e, i_b], a factor on the body's
+        mass and inertia (1 after ``kernel_clear``; a per-biped jitter of the model's).
     Outputs: joint_torque [i_e, i_j] N m (motor torque of the last step); n_contacts,
         contact_cand, contact_pos (m), contact_dist (m, < 0 penetrating), contact_plane
         (the ground plane it touches) [i_e, i_c].
@@ -214,6 +215,7 @@ class StateFields:
         self.joint_max_torque = ti.field(F, (n, nj))
         self.joint_torque = ti.field(F, (n, nj))
         self.joint_applied = ti.field(F, (n, nj))
+        self.body_mass_scale = ti.field(F, (n, nb))
         self.limit_lambda = ti.field(F, (n, nj, 2))
         self.motor_lambda = ti.field(F, (n, nj))
         self.cand_lambda = ti.field(F, (n, max(mf.n_cand, 1) * MAX_PLANES, 3))
@@ -300,16 +302,22 @@ def kernel_energy(
         out[i_e, 0] = ke
         pe = ti.cast(0.0, F)
         for i_b in ti.static(range(model.n_bodies)):
-            pe -= model.body_mass[i_b] * params.gravity[None].dot(state.xcom[i_e, i_b])
+            pe -= (
+                model.body_mass[i_b]
+                * state.body_mass_scale[i_e, i_b]
+                * params.gravity[None].dot(state.xcom[i_e, i_b])
+            )
         out[i_e, 1] = pe
 
 
 @ti.kernel
 def kernel_clear(state: ti.template()):
-    """Zero velocities, warm starts, inputs and error codes."""
+    """Zero velocities, warm starts, inputs and error codes; the model's masses (scale 1)."""
     for i_e in range(state.n_envs):
         for k in range(state.qvel.shape[1]):
             state.qvel[i_e, k] = 0.0
+        for i_b in range(state.body_mass_scale.shape[1]):
+            state.body_mass_scale[i_e, i_b] = 1.0
         state.errno[i_e] = 0
         state.n_contacts[i_e] = 0
         for i_j in range(state.joint_q.shape[1]):

@@ -105,7 +105,8 @@ def func_forward_kinematics(model: ti.template(), state: ti.template(), i_e):
     for i_b in range(model.n_bodies):
         rot = state.xrot[i_e, i_b]
         state.xcom[i_e, i_b] = state.xpos[i_e, i_b] + rot @ model.body_com[i_b]
-        state.xinert[i_e, i_b] = rot @ model.body_inertia[i_b] @ rot.transpose()
+        inertia = model.body_inertia[i_b] * state.body_mass_scale[i_e, i_b]
+        state.xinert[i_e, i_b] = rot @ inertia @ rot.transpose()
     if ti.static(nbd == 6):
         p0 = state.xpos[i_e, 0]
         for k in range(3):

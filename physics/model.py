@@ -161,12 +161,14 @@ class BipedModel:
                 pts.append(pos[b] + rot[b] @ p_local - np.array([0.0, 0.0, radius]))
         return np.array(pts)
 
-    def standing_pose(self, slope_deg: float = 0.0):
+    def standing_pose(self, slope_deg: float = 0.0, joint_offset=None):
         """A pose with the model resting on the ground plane, touching it (z up).
 
         The bipeds stand upright with hips and knees straight; on a slope (rising
         along +x) the ankles dorsiflex by the slope angle so the soles lie flat on it.
-        The ground plane passes through the world origin.
+        ``joint_offset`` (n_joints,) rad is added to those angles, clipped to the joint
+        limits, and the body is lifted until its lowest point touches the plane (a
+        perturbed initial pose). The ground plane passes through the world origin.
 
         Returns:
             (base_pos (3,) m, base_quat (4,) (w, x, y, z), joint_q (n_joints,) rad).
@@ -176,6 +178,9 @@ class BipedModel:
         for j, name in enumerate(self.joint_name):
             if name.endswith("ankle"):
                 q[j] = -s if s != 0.0 else 0.0
+        if joint_offset is not None:
+            q = np.clip(q + np.asarray(joint_offset, dtype=np.float64),
+                        self.joint_limit_lo, self.joint_limit_hi)  # fmt: skip
         base_quat = _IDENTITY_QUAT.copy()
         base_pos = self.body_pos[0].copy()
         if self.n_base_dofs == 0:

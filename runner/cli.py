@@ -26,6 +26,7 @@ from runner.config import cost
 from runner.config.schema import dump_config
 from runner.execute import EXIT_FAILED, EXIT_OK, EXIT_USAGE, execute, load_or_report, print_error
 from runner.experiments import EXPERIMENTS, resolve
+from runner.measure import robustness_cmd
 from runner.rundir import (
     RunDir,
     RunDirError,
@@ -246,6 +247,17 @@ COMMANDS: tuple[Command, ...] = (
         "cpg replay FILE.toml re-simulates it anywhere.",
         see._args_champion,
         see.cmd_champion,
+    ),
+    Command(
+        "robustness",
+        "replay champions under held-out perturbations: robustness curves",
+        "Replay every champion of FILE_OR_DIR (a champion file, a directory of them, or a run "
+        "directory) --trials times at each perturbation size, each replay under a held-out "
+        "draw, under both fast-math settings; write robustness.json, tables/robustness.md and "
+        "figures/robustness.png (runner/measure/robustness_cmd.py).",
+        robustness_cmd.args,
+        robustness_cmd.cmd,
+        "Exit status: 0 done; 1 failed; 2 bad input, nothing written.",
     ),
     Command(
         "cluster-script",

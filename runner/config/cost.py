@@ -57,7 +57,8 @@ def estimate(cfg) -> Cost | None:
         n_steps = steps_of(point.fitness.episode, point.physics.dt)
         if point.experiment.kind == "feedback":  # every controller evolves its own runs
             runs *= len(point.feedback.controllers)
-        steps += float(runs) * evo.population * evo.generations * n_steps
+        trials = point.fitness.trials  # every genome's episodes: extra bipeds of a launch
+        steps += float(runs) * evo.population * evo.generations * n_steps * trials
         genes = max(
             genome.genome_length(genome.get_strategy(s), n, point.sensors) for s in evo.strategies
         )

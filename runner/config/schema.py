@@ -27,6 +27,7 @@ from runner.config.schema_execution import Execution
 from runner.config.schema_modulation import CoefSchedule, Modulation, as_schedule, speeds_per_knot
 from runner.config.schema_networks import NTU as _NTU
 from runner.config.schema_networks import Census, CensusSetting, Fig1, Fig2  # noqa: F401 (re-exported)
+from runner.config.schema_perturbation import Perturbation, Robustness
 from runner.config.schema_sensors import Feedback, Sensors
 from runner.evolution.genome import STRATEGIES
 from runner.experiments import (
@@ -273,6 +274,23 @@ class Fitness:
             ge=0,
         ),
     )
+    trials: int = field(
+        default=1,
+        metadata=meta(
+            doc="episodes per genome, each under its own draw of the perturbations "
+            "(ctrnn.noise_variance, [perturbation]); every genome of a generation gets the same "
+            "draws, each generation new ones (runner.evolution.trials)",
+            ge=1,
+        ),
+    )
+    aggregate: Literal["mean", "min", "quantile"] = field(
+        default="mean",
+        metadata=meta(doc="a genome's fitness from its trials' scores: mean, min or quantile"),
+    )
+    quantile: float = field(
+        default=0.25,
+        metadata=meta(doc="aggregate = quantile: which quantile of the trials' scores", ge=0, le=1),
+    )
 
     def check(self) -> list[tuple[str, str]]:
         errors = []
@@ -385,6 +403,12 @@ class Config:
     sensors: Sensors = field(
         default_factory=Sensors, metadata=meta(doc="body sensors into the networks (closed loop)")
     )
+    perturbation: Perturbation = field(
+        default_factory=Perturbation, metadata=meta(doc="body perturbations of each trial")
+    )
+    robustness: Robustness = field(
+        default_factory=Robustness, metadata=meta(doc="how champions' robustness is measured")
+    )
     feedback: Feedback = field(
         default_factory=Feedback, metadata=meta(doc="closed-loop vs open-loop study")
     )
@@ -478,6 +502,8 @@ class Config:
         has_feet = self.physics.body.has_feet
         for key, message in self.sensors.check_network(self.ctrnn.n_neurons, has_feet):
             errors.append((f"sensors.{key}", message))
+        for key, message in self.perturbation.check_episode(self.fitness.episode):
+            errors.append((f"perturbation.{key}", message))
         if self.experiment.kind == "feedback":
             for key, message in self.feedback.controller_errors(self.sensors):
                 errors.append((f"feedback.{key}", message))

@@ -45,6 +45,7 @@ from physics.solver import func_step as physics_step
 from runner.config.schema import steps
 from runner.config.schema_modulation import MAX_KNOTS
 from runner.config.schema_sensors import MAX_SENSORS
+from runner.evolution import trials
 
 MAPPING_VELOCITY = 0
 MAPPING_SERVO = 1
@@ -93,6 +94,10 @@ class EpisodeFields:
             (``runner.config.schema_sensors.SENSORS`` order) into neuron i's input I_i.
         coef_gain: [capacity] f32, surface-driven coef: Eq. 4's coef is the schedule's
             value plus this times the sensed ground slope (rad), at least 0.
+        push_step: [capacity] i32, the physics step before which the trial's push changes
+            every body's velocity by push_dv ([capacity] vec3 f64, m/s, world); -1: none.
+        motor_scale: [capacity, n_neurons] f64, factor on each motor's torque bound (the
+            spring's bound too; ``runner.evolution.trials``).
     """
 
     def __init__(self, capacity: int, n_neurons: int):
@@ -106,6 +111,9 @@ class EpisodeFields:
         self.segment_distance = ti.field(ti.f64, (capacity, MAX_KNOTS))
         self.sensor_weight = ti.field(ti.f32, (capacity, n_neurons, MAX_SENSORS))
         self.coef_gain = ti.field(ti.f32, capacity)
+        self.push_step = ti.field(ti.i32, capacity)
+        self.push_dv = ti.Vector.field(3, ti.f64, capacity)
+        self.motor_scale = ti.field(ti.f64, (capacity, n_neurons))
 
 
 @ti.data_oriented
@@ -221,7 +229,7 @@ def func_com(model: ti.template(), state: ti.template(), i_e):
     total = ti.cast(0.0, ti.f64)
     com = ti.Vector.zero(ti.f64, 3)
     for i_b in ti.static(range(model.n_bodies)):
-        m = model.body_mass[i_b]
+        m = model.body_mass[i_b] * state.body_mass_scale[i_e, i_b]
         total += m
         com += m * state.xcom[i_e, i_b]
     return com / total
@@ -237,15 +245,17 @@ def func_height_point(state: ti.template(), i_e, com, height_ref):
 
 
 @ti.func
-def func_joint_command(model: ti.template(), state: ti.template(), i_e, out, es: ti.template()):
+def func_joint_command(
+    model: ti.template(), state: ti.template(), i_e, out, es: ti.template(), ep: ti.template()
+):
     """Joint commands from neuron outputs ``out`` (ti.Vector(n), in (0, 1)).
 
     velocity: motor rate = vmax (2 o - 1); servo: target angle lo + o (hi - lo), motor rate
     = clamp(gain (target - q), +-vmax); servo_stand: the same servo with o = 1/2 at the
     standing pose (q = 0), o -> 0 at lo and o -> 1 at hi, linear on each side; spring: the
     motor is off and the hinge is a torsional spring-damper toward the servo's target
-    angle, torque = clamp(stiffness (target - q) - damping qdot, +-max_torque) (Sect. 5:
-    "simulated as torsional springs").
+    angle, torque = clamp(stiffness (target - q) - damping qdot, +-max_torque times the
+    trial's motor factor) (Sect. 5: "simulated as torsional springs").
     """
     mapping = es.mapping[None]
     vmax = es.vmax[None]
@@ -262,7 +272,7 @@ def func_joint_command(model: ti.template(), state: ti.template(), i_e, out, es:
             error = target - state.joint_q[i_e, i_j]
             rate = ti.math.clamp(es.gain[None] * error, -vmax, vmax)
             if mapping == MAPPING_SPRING:
-                bound = es.max_torque[None]
+                bound = es.max_torque[None] * ep.motor_scale[i_e, i_j]
                 torque = es.stiffness[None] * error - es.damping[None] * state.qvel[i_e, nbd + i_j]
                 state.joint_applied[i_e, i_j] = ti.math.clamp(torque, -bound, bound)
                 state.joint_max_torque[i_e, i_j] = 0.0
@@ -407,7 +417,11 @@ def kernel_episode(
                 y, bias, weight, rate, inp, es, settings, net_id, n_warmup + t * net_steps
             )
             out = ctrnn_kernels.func_sigmoid(y + bias)
-            func_joint_command(model, state, i_e, out, es)
+            func_joint_command(model, state, i_e, out, es, ep)
+            if ti.static(model.n_base_dofs == 6):
+                if t == ep.push_step[i_e]:  # the push: a velocity change of the whole body
+                    for k in ti.static(range(3)):
+                        state.qvel[i_e, k] += ep.push_dv[i_e][k]
             physics_step(model, state, params, i_e)
             n_done += 1
             if state.errno[i_e] != 0:
@@ -498,14 +512,6 @@ class Evaluator:
     def _set_physics(self, p, model) -> None:
         self.physics_cfg = p
         self.model = model
-        base_pos, base_quat, joint_q = model.standing_pose(p.ground_profile.slope_at(0.0))
-        cap = self.capacity
-        self._pose = (
-            np.tile(base_pos, (cap, 1)),
-            np.tile(base_quat, (cap, 1)),
-            np.tile(joint_q, (cap, 1)),
-            np.full((cap, model.n_joints), float(p.motor_max_torque)),
-        )
 
     def accepts(self, cfg) -> bool:
         """Whether ``configure(cfg)`` can reuse this evaluator's compiled kernels: the
@@ -538,7 +544,13 @@ class Evaluator:
         """Physics steps of an episode: episode / physics.dt (800 for 8 s at 0.01 s)."""
         return int(self.settings.value("n_steps"))
 
-    def evaluate(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None):
+    def unperturbed(self, weight, tau, bias0) -> trials.Draws:
+        """The draws of the paper's deterministic episode for these networks (node noise,
+        if any, keyed by each network's own parameters: ``genome_ids``)."""
+        slope = self.physics_cfg.ground_profile.slope_at(0.0)
+        return trials.unperturbed(self.model, slope, genome_ids(weight, tau, bias0))
+
+    def evaluate(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None, draws=None):
         """Run the episodes of a batch of networks under the configured settings
         (``configure``: adaptation rule, coef schedule, bias clip, coupling, band).
 
@@ -548,6 +560,8 @@ class Evaluator:
             adapt: [B] int, 1 for adaptive networks.
             sensor_weight: [B, n, MAX_SENSORS] sensor-to-input weights, coef_gain [B]
                 (``runner.evolution.genome.decode_sensors``); None: zeros (no sensors).
+            draws: the B bipeds' trial draws (``runner.evolution.trials.Draws``); None:
+                ``unperturbed``.
 
         Returns:
             dict of arrays: ``distance`` [B] (m, float64), ``ended`` (END_*), ``steps``
@@ -555,12 +569,15 @@ class Evaluator:
             ``segment_distance`` [B, MAX_KNOTS] (``EpisodeFields``).
         """
         n_total = len(weight)
+        if draws is None:
+            draws = self.unperturbed(weight, tau, bias0)
         out = {k: [] for k in ("distance", "ended", "steps", "errno", "segment_distance")}
         for lo in range(0, n_total, self.capacity):
             hi = min(lo + self.capacity, n_total)
             sw = None if sensor_weight is None else sensor_weight[lo:hi]
             gain = None if coef_gain is None else coef_gain[lo:hi]
-            self.start(weight[lo:hi], tau[lo:hi], bias0[lo:hi], adapt[lo:hi], sw, gain)
+            part = draws.rows(slice(lo, hi))
+            self.start(weight[lo:hi], tau[lo:hi], bias0[lo:hi], adapt[lo:hi], sw, gain, part)
             t = 0
             while t < self.n_steps:
                 t = self.advance(t, min(t + LAUNCH_STEPS, self.n_steps))
@@ -573,7 +590,9 @@ class Evaluator:
         pad = np.full((self.capacity - len(a),) + a.shape[1:], fill, dtype=np.float64)
         return np.concatenate([np.asarray(a, dtype=np.float64), pad])
 
-    def start(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None) -> None:
+    def start(
+        self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None, draws=None
+    ) -> None:
         """Load a batch (at most ``capacity`` networks) and reset the bipeds; then
         ``advance`` runs the warm-up and the steps (arguments as ``evaluate``)."""
         b = len(weight)
@@ -586,8 +605,12 @@ class Evaluator:
         self.net.neuron_bias.from_numpy(self._pad(bias0, 0.0).astype(np.float32))
         self.net.neuron_y.from_numpy(np.zeros((self.capacity, n), np.float32))
         self.net.neuron_input.from_numpy(np.zeros((self.capacity, n), np.float32))
+        if draws is None:
+            draws = self.unperturbed(weight, tau, bias0)
+        if len(draws) != b:
+            raise ValueError(f"{len(draws)} draws for {b} networks")
         ids = np.zeros(self.capacity, dtype=np.uint32)
-        ids[:b] = genome_ids(weight, tau, bias0)
+        ids[:b] = draws.net_id
         self.net.net_id.from_numpy(ids)
         self.ep.adapt.from_numpy(self._pad(adapt, 0).astype(np.int32))
         if sensor_weight is None:
@@ -597,11 +620,17 @@ class Evaluator:
         self.ep.sensor_weight.from_numpy(self._pad(sensor_weight, 0.0).astype(np.float32))
         self.ep.coef_gain.from_numpy(self._pad(coef_gain, 0.0).astype(np.float32))
         physics_api.kernel_clear(self.state)
-        base_pos, base_quat, joint_q, max_torque = self._pose
-        self.state.base_pos.from_numpy(base_pos)
-        self.state.base_quat.from_numpy(base_quat)
-        self.state.joint_q.from_numpy(joint_q)
-        self.state.joint_max_torque.from_numpy(max_torque)
+        pad = draws.rows(np.minimum(np.arange(self.capacity), b - 1))  # slots past b: unused
+        self.state.base_pos.from_numpy(pad.base_pos)
+        self.state.base_quat.from_numpy(pad.base_quat)
+        self.state.joint_q.from_numpy(pad.joint_q)
+        self.state.qvel.from_numpy(pad.qvel)
+        self.state.body_mass_scale.from_numpy(pad.mass_scale)
+        bound = float(self.physics_cfg.motor_max_torque)
+        self.state.joint_max_torque.from_numpy(bound * pad.motor_scale)
+        self.ep.motor_scale.from_numpy(pad.motor_scale)
+        self.ep.push_step.from_numpy(pad.push_step)
+        self.ep.push_dv.from_numpy(pad.push_dv)
 
     def advance(self, t_begin: int, t_end: int, begin: bool | None = None) -> int:
         """Physics steps t_begin .. t_end-1 of the loaded batch, after the warm-up when

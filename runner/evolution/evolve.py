@@ -16,6 +16,12 @@ generator, and the checkpoint holds everything carried between generations, so
 Fitness (Sect. 6): the forward COM displacement at the last pose inside the height band,
 0 for backward walkers (``max(distance, 0)``), 0 with a failure count for physics errors;
 ``fitness.on_termination = "zero"`` scores 0 for every episode ended by the band.
+
+Trials (issue 21): each genome runs ``fitness.trials`` episodes per generation, each under
+a training draw of the perturbations keyed by (run seed, generation, trial) and shared by
+every genome of that run's generation (``runner.evolution.trials``); its fitness is the
+``fitness.aggregate`` of their scores. The trials are extra bipeds of the same launches.
+The history's episode counts (``ended_*``, ``failed*``) count every trial.
 """
 
 from __future__ import annotations
@@ -28,7 +34,7 @@ import numpy as np
 import ctrnn
 from runner.config.schema import dump_config, same_config
 from runner.config.schema_execution import without_execution
-from runner.evolution import ga, genome
+from runner.evolution import ga, genome, trials
 from runner.evolution.episode import END_ERROR, END_HIGH, END_LOW, END_TIME, Evaluator
 from runner.experiments import networks
 
@@ -273,28 +279,38 @@ class Evolution:
             np.concatenate([d[k] for d in decoded]) for k in range(5)
         )
         adapt = np.repeat([int(genome.get_strategy(r.strategy).adapts) for r in self.runs], pop)
+        g, k = self.generation, cfg.fitness.trials
+        model = self.evaluator.model
+        # Biped (run i, genome j, trial t) is row (i * pop + j) * k + t: each genome's trials
+        # side by side, under its run's draws of this generation.
+        draws = trials.Draws.concat(
+            [trials.training(cfg, model, r.seed, g).tile(pop) for r in self.runs]
+        )
+        networks_k = [
+            np.repeat(a, k, axis=0) for a in (weight, tau, bias0, adapt, sensor_weight, coef_gain)
+        ]
         t0 = time.monotonic()
-        result = self.evaluator.evaluate(weight, tau, bias0, adapt, sensor_weight, coef_gain)
+        result = self.evaluator.evaluate(*networks_k, draws=draws)
         eval_s = time.monotonic() - t0
-        fitness, failed = score(result, cfg)
+        scores, failed = score(result, cfg)
+        fitness = trials.aggregate(scores.reshape(-1, k), cfg.fitness)
         n_net_steps = cfg.fitness.warmup_steps + self.evaluator.n_steps
-        g = self.generation
         told = []
         for i, r in enumerate(self.runs):
-            sl = slice(i * pop, (i + 1) * pop)
-            f, ended = fitness[sl], result["ended"][sl]
+            sl, slk = slice(i * pop, (i + 1) * pop), slice(i * pop * k, (i + 1) * pop * k)
+            f, ended = fitness[sl], result["ended"][slk]
             osc = oscillating(cfg, r.strategy, *(d[sl] for d in (weight, tau, bias0)), n_net_steps)
             order = ga.rank(f)
             self.history[i, g] = (
                 f[order[0]],
                 f.mean(),
                 f.std(),
-                failed[sl].sum(),
+                failed[slk].sum(),
                 osc.mean(),
                 (ended == END_TIME).sum(),
                 (ended == END_LOW).sum(),
                 (ended == END_HIGH).sum(),
-                *((result["errno"][sl] == code).sum() for code in FAILED_ERRNO),
+                *((result["errno"][slk] == code).sum() for code in FAILED_ERRNO),
             )
             state = self.states[i]
             self.champions[i][g] = state.genomes[order[0]]
@@ -303,7 +319,7 @@ class Evolution:
         self.generation += 1
         return {
             "eval_s": eval_s,
-            "bipeds": len(fitness),
+            "bipeds": len(scores),
             "physics_steps": int(result["steps"].sum()),
             "best": float(np.nanmax(self.history[:, g, 0])),
         }

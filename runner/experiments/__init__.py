@@ -50,7 +50,7 @@ EVOLUTION_KINDS: tuple[str, ...] = (
 # [execution] says where the GA runs are computed (runner/cluster/client.py).
 EVOLUTION_TABLES = (
     "ctrnn", "census", "physics", "evolution", "fitness", "coupling", "analysis", "sensors",
-    "execution",
+    "perturbation", "robustness", "execution",
 )  # fmt: skip
 TABLES: dict[str, tuple[str, ...]] = {
     "fig1_initial_conditions": ("ctrnn", "fig1"),
@@ -72,7 +72,25 @@ _NETWORK_ONLY = {
         "the biases come from Eq. 2; the range clips them only with ctrnn.clip_bias",
     ),
 }
+# Every evolution kind: the trials' keys that act only together.
+_TRIALS = {
+    "fitness.aggregate": (
+        lambda cfg: cfg.fitness.trials == 1,
+        "fitness.trials = 1: one score per genome, nothing to aggregate",
+    ),
+    "fitness.quantile": (
+        lambda cfg: cfg.fitness.aggregate != "quantile" or cfg.fitness.trials == 1,
+        "acts only with fitness.aggregate = 'quantile' and fitness.trials > 1",
+    ),
+    "perturbation.push_window": (
+        lambda cfg: cfg.perturbation.push_impulse == 0,
+        "perturbation.push_impulse = 0: no push",
+    ),
+}
 IGNORED: dict[str, dict[str, tuple[Callable[[Any], bool] | None, str]]] = {
+    "table2_strategies": dict(_TRIALS),
+    "paper_evolution": dict(_TRIALS),
+    "walkers_screen": dict(_TRIALS),
     "fig1_initial_conditions": {
         **_NETWORK_ONLY,
         "ctrnn.noise_variance": (None, "Fig. 1 is noise-free; fig2_noise adds the noise"),
@@ -86,11 +104,21 @@ IGNORED: dict[str, dict[str, tuple[Callable[[Any], bool] | None, str]]] = {
         ),
     },
     "feedback": {
-        key: (
-            lambda cfg: "surface" not in cfg.feedback.controllers,
-            "only the 'surface' controller of feedback.controllers has a surface-driven coef",
-        )
-        for key in ("sensors.coef_slope_gain", "sensors.evolve_coef_gain")
+        **_TRIALS,
+        **{
+            f"robustness.{key}": (
+                None,
+                "the feedback study classes its champions' gaits without robustness replays",
+            )
+            for key in ("trials", "noise_variance", "robust_walkers", "seed")
+        },
+        **{
+            key: (
+                lambda cfg: "surface" not in cfg.feedback.controllers,
+                "only the 'surface' controller of feedback.controllers has a surface-driven coef",
+            )
+            for key in ("sensors.coef_slope_gain", "sensors.evolve_coef_gain")
+        },
     },
     "modulation": {
         "experiment.seed": (None, "replays of committed champions: nothing is drawn"),

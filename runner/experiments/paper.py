@@ -40,7 +40,7 @@ from runner.evolution import genome, sweep
 from runner.evolution.episode import END_NAMES
 from runner.evolution.evolve import Evolution, expand_runs
 from runner.experiments import networks, table2
-from runner.measure import analysis, gait
+from runner.measure import analysis, gait, robustness
 from runner.see import figures, figures_evolution, replay, trajectory
 
 REPLAYS = "replays"
@@ -120,6 +120,7 @@ def champion_measures(cfg, run_dir, run_spec, evaluator) -> dict:
         "walker": bool(walker),
         "gait_class": gait["gait_class"],
         "gait": gait,
+        "robustness": robustness.champion_robustness(cfg, champ, evaluator),
         "hip": {**hip, "frequency_hz": hip["frequency"] * hz},
         "knee": None if knee is None else {**knee, "frequency_hz": knee["frequency"] * hz},
     }
@@ -204,6 +205,7 @@ def point_row(res: dict) -> list[dict]:
             average_mean=s["average_mean"],
             average_std=s["average_std"],
             walkers=sum(c["walker"] for c in champs),
+            robust_walkers=robust_count(champs),
             **{
                 f"{k}s": v
                 for k, v in gait.counts([c["gait_class"] for c in champs]).items()
@@ -225,6 +227,30 @@ def point_row(res: dict) -> list[dict]:
     return rows
 
 
+def _robust_cells(rob: dict | None) -> dict:
+    """The champions.csv cells of a champion's robustness (empty when not measured)."""
+    if not rob:
+        return {"robust_replays_walking": None, "robust": None}
+    return {"robust_replays_walking": rob["walkers"], "robust": rob["robust"]}
+
+
+def _robust_note(cfg) -> str:
+    r = cfg.robustness
+    if r.trials == 0:
+        return "Robustness not measured (robustness.trials = 0)."
+    return (
+        f"A champion is a robust walker when at least {r.robust_walkers} of {r.trials} "
+        f"replays under held-out node noise of variance {r.noise_variance:g} are walkers "
+        "(runner.measure.robustness)."
+    )
+
+
+def robust_count(champs: list[dict]) -> int | None:
+    """Robust walkers among ``champs`` (None when robustness was not measured)."""
+    measured = [c["robustness"] for c in champs if c.get("robustness")]
+    return sum(r["robust"] for r in measured) if measured else None
+
+
 def _fmt(v, digits=3) -> str:
     if v is None:  # NaN, as read back from a saved results.json
         return "n/a"
@@ -238,7 +264,8 @@ def write_tables(rundir, cfg, results: list[dict]) -> list[dict]:
     rundir.write_csv("tables/points.csv", rows)
     champs = [
         {"point": res["label"],
-         **{k: v for k, v in c.items() if k not in ("hip", "knee", "gait")},
+         **{k: v for k, v in c.items() if k not in ("hip", "knee", "gait", "robustness")},
+         **_robust_cells(c.get("robustness")),
          **{f"gait_{k}": v for k, v in c["gait"].items() if k not in ("gait_class", "ended")},
          "hip_period": c["hip"]["period"], "hip_hz": c["hip"]["frequency_hz"],
          "hip_share": c["hip"]["share"], "hip_cycle": c["hip"]["cycle_period"],
@@ -266,16 +293,18 @@ def write_tables(rundir, cfg, results: list[dict]) -> list[dict]:
         f"{cfg.analysis.lunge_distance:g} m). "
         "Periods in network iterations (one per physics step), frequencies in Hz.",
         "",
-        "| point | strategy | best | average | walker / shuffler / lunger / faller | hip period "
-        "| hip Hz | knee Hz | champion (fitness, gait, hip period) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        _robust_note(cfg),
+        "",
+        "| point | strategy | best | average | walker / shuffler / lunger / faller | robust "
+        "walkers | hip period | hip Hz | knee Hz | champion (fitness, gait, hip period) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['point'] or '-'} | {r['strategy']} | {_fmt(r['best_mean'])} ± "
             f"{_fmt(r['best_std'])} | {_fmt(r['average_mean'])} ± {_fmt(r['average_std'])} "
             f"| {r['walkers']} / {r['shufflers']} / {r['lungers']} / {r['fallers']} "
-            f"| {_fmt(r['hip_period_mean'], 1)} "
+            f"| {_fmt(r['robust_walkers'])} | {_fmt(r['hip_period_mean'], 1)} "
             f"| {_fmt(r['hip_hz_mean'], 2)} | {_fmt(r['knee_hz_mean'], 2)} "
             f"| {r['champion']} ({_fmt(r['champion_fitness'])} m, {r['champion_gait']}, "
             f"{_fmt(r['champion_hip_period'], 1)}) |"

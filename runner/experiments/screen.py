@@ -26,6 +26,8 @@ RESPONSES = (
     ("best_mean", "best fitness (m)"),
     ("walker_fraction", "walker fraction"),
     ("in_band_fraction", "8-s fraction"),
+    ("heldout_walk_fraction", "held-out replays walking"),
+    ("robust_fraction", "robust-walker fraction"),
 )
 
 
@@ -52,6 +54,8 @@ def point_responses(points: list[dict]) -> list[dict]:
         champs = res["champions"]
         classes = [c["gait_class"] for c in champs]
         best = [c["fitness"] for c in champs]
+        rob = [c.get("robustness") for c in champs]
+        measured = all(rob)
         rows.append(
             {
                 "point": res["label"],
@@ -61,6 +65,15 @@ def point_responses(points: list[dict]) -> list[dict]:
                 "best_max": float(np.max(best)),
                 "walker_fraction": classes.count("walker") / len(champs),
                 "in_band_fraction": sum(c in ("walker", "shuffler") for c in classes) / len(champs),
+                "heldout_walk_fraction": (
+                    float(np.mean([r["walkers"] / r["trials"] for r in rob]))
+                    if measured
+                    else float("nan")
+                ),
+                "robust_fraction": (
+                    float(np.mean([r["robust"] for r in rob])) if measured else float("nan")
+                ),
+                "heldout_walkers": [r["walkers"] for r in rob] if measured else None,
                 "classes": classes,
                 "hip_periods": [c["gait"]["hip_period_steps"] for c in champs],
                 "distances": [c["gait"]["distance_m"] for c in champs],

@@ -101,7 +101,7 @@ def write_tables(rundir, evolution: Evolution, summary: dict, test_rows: list[di
                 "oscillating_first": v["oscillating_first"],
                 "oscillating_last": v["oscillating_last"],
                 "failed_per_generation": v["failed_per_generation"],
-                **{k: v[k] for k in ("walkers", "walker_fraction") if k in v},
+                **{k: v[k] for k in ("walkers", "walker_fraction", "robust_walkers") if k in v},
             }
         )
     rundir.write_csv("tables/table2.csv", rows)
@@ -115,8 +115,9 @@ def write_tables(rundir, evolution: Evolution, summary: dict, test_rows: list[di
         "Mean ± sample sd over runs; the paper: 50 runs x 100 x 120.",
         "",
         "| strategy | best (ours) | best (paper) | average (ours) | average (paper) "
-        "| oscillating gen 0 / last | champions: walker / shuffler / lunger / faller |",
-        "|---|---|---|---|---|---|---|",
+        "| oscillating gen 0 / last | champions: walker / shuffler / lunger / faller "
+        "| robust walkers |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for s, v in summary.items():
         p = PAPER[s]
@@ -129,8 +130,14 @@ def write_tables(rundir, evolution: Evolution, summary: dict, test_rows: list[di
         lines.append(
             f"| {s} | {_fmt(v['best_mean'], v['best_std'])} | {_fmt(*p['best'])} "
             f"| {_fmt(v['average_mean'], v['average_std'])} | {_fmt(*p['average'])} "
-            f"| {v['oscillating_first']:.2f} / {v['oscillating_last']:.2f} | {gaits} |"
+            f"| {v['oscillating_first']:.2f} / {v['oscillating_last']:.2f} | {gaits} "
+            f"| {'n/a' if v.get('robust_walkers') is None else v['robust_walkers']} |"
         )
+    r = evolution.cfg.robustness
+    if r.trials:
+        lines += ["", f"Robust walkers: champions of which at least {r.robust_walkers} of "
+                      f"{r.trials} replays under held-out node noise of variance "
+                      f"{r.noise_variance:g} walk (runner.measure.robustness)."]  # fmt: skip
     lines += ["", "Two-sided Mann-Whitney U tests between strategies:", ""]
     lines += ["| a | b | measure | U | p | method |", "|---|---|---|---|---|---|"]
     for t in test_rows:
@@ -167,15 +174,19 @@ def run(cfg, rundir, progress) -> dict:
 
 def champion_gaits(evolution: Evolution, progress) -> dict[str, list[dict]]:
     """Per strategy, every run's champion replayed and its gait classified
-    (``runner.measure.gait``), in run order."""
+    (``runner.measure.gait``), and its robustness at the test perturbation
+    (``runner.measure.robustness``), in run order."""
+    from runner.measure import robustness
     from runner.see import replay
 
     out: dict[str, list[dict]] = {}
+    cfg, evaluator = evolution.cfg, evolution.evaluator
     with progress.phase("champions' gaits"):
         for r in evolution.runs:
             champ = replay.select(evolution.rundir.path, r.strategy, r.replicate)
-            gait = replay.gait_of(evolution.cfg, champ, evolution.evaluator)
-            out.setdefault(r.strategy, []).append({"key": champ.key, **gait})
+            gait = replay.gait_of(cfg, champ, evaluator)
+            rob = robustness.champion_robustness(cfg, champ, evaluator)
+            out.setdefault(r.strategy, []).append({"key": champ.key, **gait, "robustness": rob})
     return out
 
 
@@ -187,7 +198,9 @@ def report(rundir, evolution: Evolution, progress) -> dict:
     summary = summarise(evolution)
     for strategy, gaits in champion_gaits(evolution, progress).items():
         classes = gait.counts([g["gait_class"] for g in gaits])
+        measured = [g["robustness"] for g in gaits if g["robustness"]]
         summary[strategy].update(
+            robust_walkers=sum(r["robust"] for r in measured) if measured else None,
             walkers=classes["walker"],
             walker_fraction=classes["walker"] / len(gaits),
             gait_classes=classes,
@@ -204,7 +217,8 @@ def report(rundir, evolution: Evolution, progress) -> dict:
         progress.log(
             f"{s}: best {_fmt(v['best_mean'], v['best_std'])}, "
             f"average {_fmt(v['average_mean'], v['average_std'])} over {v['runs']} runs; "
-            f"walkers {v['walkers']}/{v['runs']}"
+            f"walkers {v['walkers']}/{v['runs']}, robust walkers "
+            f"{'-' if v['robust_walkers'] is None else v['robust_walkers']}/{v['runs']}"
         )
     evo = evolution.cfg.evolution
     return {

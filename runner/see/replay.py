@@ -161,25 +161,27 @@ def evaluate(cfg, champ: Champion, evaluator=None) -> tuple[float, dict]:
 
 
 class _FrameBuffers:
-    """Biped 0's state after a launch, copied out by a small kernel (reading whole
-    fields of the evolution's capacity once per frame would dominate)."""
+    """The first ``n`` bipeds' state after a launch, copied out by a small kernel (reading
+    whole fields of the evolution's capacity once per frame would dominate)."""
 
-    def __init__(self, model, evaluator):
+    def __init__(self, model, evaluator, n: int):
         st = evaluator.state
         nb = model.n_bodies
-        self.pos = np.zeros((nb, 3))
-        self.rot = np.zeros((nb, 3, 3))
-        self.com = np.zeros((nb, 3))
-        self.q = np.zeros(st.joint_q.shape[1])
-        self.cpos = np.zeros((st.contact_pos.shape[1], 3))
-        self.count = np.zeros(1, dtype=np.int32)
-        self.y = np.zeros(model.n_joints)
-        self.bias = np.zeros(model.n_joints)
+        self.pos = np.zeros((n, nb, 3))
+        self.rot = np.zeros((n, nb, 3, 3))
+        self.com = np.zeros((n, nb, 3))
+        self.q = np.zeros((n, st.joint_q.shape[1]))
+        self.cpos = np.zeros((n, st.contact_pos.shape[1], 3))
+        self.count = np.zeros(n, dtype=np.int32)
+        self.y = np.zeros((n, model.n_joints))
+        self.bias = np.zeros((n, model.n_joints))
+        self.ended = np.zeros(n, dtype=np.int32)
+        self.steps = np.zeros(n, dtype=np.int32)
 
     def read(self, evaluator) -> None:
         _kernel_frame(
-            evaluator.state, evaluator.net, self.pos, self.rot, self.com, self.q,
-            self.cpos, self.count, self.y, self.bias,
+            evaluator.state, evaluator.net, evaluator.ep, self.pos, self.rot, self.com, self.q,
+            self.cpos, self.count, self.y, self.bias, self.ended, self.steps,
         )  # fmt: skip
 
 
@@ -187,6 +189,7 @@ class _FrameBuffers:
 def _kernel_frame(
     state: ti.template(),
     net: ti.template(),
+    ep: ti.template(),
     pos: ti.types.ndarray(),
     rot: ti.types.ndarray(),
     com: ti.types.ndarray(),
@@ -195,64 +198,91 @@ def _kernel_frame(
     count: ti.types.ndarray(),
     y: ti.types.ndarray(),
     bias: ti.types.ndarray(),
+    ended: ti.types.ndarray(),
+    steps: ti.types.ndarray(),
 ):
-    """Copy biped 0's body frames, joint angles, contacts and network state."""
-    for i_b in range(pos.shape[0]):
-        for a in ti.static(range(3)):
-            pos[i_b, a] = state.xpos[0, i_b][a]
-            com[i_b, a] = state.xcom[0, i_b][a]
-            for c in ti.static(range(3)):
-                rot[i_b, a, c] = state.xrot[0, i_b][a, c]
-    for i_j in range(q.shape[0]):
-        q[i_j] = state.joint_q[0, i_j]
-    for i_c in range(cpos.shape[0]):
-        for a in ti.static(range(3)):
-            cpos[i_c, a] = state.contact_pos[0, i_c][a]
-    count[0] = state.n_contacts[0]
-    for i_n in range(y.shape[0]):
-        y[i_n] = net.neuron_y[0, i_n]
-        bias[i_n] = net.neuron_bias[0, i_n]
+    """Copy bipeds 0 .. n-1's body frames, joint angles, contacts, network state and
+    episode status."""
+    for i_e in range(pos.shape[0]):
+        for i_b in range(pos.shape[1]):
+            for a in ti.static(range(3)):
+                pos[i_e, i_b, a] = state.xpos[i_e, i_b][a]
+                com[i_e, i_b, a] = state.xcom[i_e, i_b][a]
+                for c in ti.static(range(3)):
+                    rot[i_e, i_b, a, c] = state.xrot[i_e, i_b][a, c]
+        for i_j in range(q.shape[1]):
+            q[i_e, i_j] = state.joint_q[i_e, i_j]
+        for i_c in range(cpos.shape[1]):
+            for a in ti.static(range(3)):
+                cpos[i_e, i_c, a] = state.contact_pos[i_e, i_c][a]
+        count[i_e] = state.n_contacts[i_e]
+        for i_n in range(y.shape[1]):
+            y[i_e, i_n] = net.neuron_y[i_e, i_n]
+            bias[i_e, i_n] = net.neuron_bias[i_e, i_n]
+        ended[i_e] = ep.ended[i_e]
+        steps[i_e] = ep.steps[i_e]
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:
     return 1.0 / (1.0 + np.exp(-x))
 
 
-def frames(cfg, champ: Champion, evaluator):
+def frames(cfg, champ: Champion, evaluator, draws=None):
     """The episode as a ``BipedTrajectory``: frame t is the kernel's state after t physics
-    steps (t = 0 .. steps run), read between launches of one step each (O(T))."""
+    steps (t = 0 .. steps run), read between launches of one step each (O(T)). With
+    ``draws`` (``runner.evolution.trials.Draws``, one row per replay) the champion runs
+    once per row, side by side: a list of trajectories."""
+    args = _args(cfg, champ, evaluator)
+    if draws is None:
+        return batch_frames(cfg, args, evaluator)[0]
+    n = len(draws)
+    batch = [None if a is None else np.repeat(a, n, axis=0) for a in args]
+    return batch_frames(cfg, batch, evaluator, draws)
+
+
+def batch_frames(cfg, args, evaluator, draws=None) -> list:
+    """The episodes of a batch (``Evaluator.start`` arguments, at most its capacity) as
+    ``BipedTrajectory``s, one per biped, each ending where its episode ended."""
     from runner.evolution.episode import END_TIME
     from runner.see.trajectory import BipedTrajectory, mat_to_quat
 
     model = evaluator.model
-    mass = model.body_mass
-    out = {k: [] for k in ("pos", "quat", "com", "act", "q", "cpos", "ccount")}
-    buf = _FrameBuffers(model, evaluator)
-    evaluator.start(*_args(cfg, champ, evaluator))
+    n = len(args[0])
+    mass = model.body_mass[None, :] * (1.0 if draws is None else draws.mass_scale)
+    keys = ("pos", "rot", "com", "y", "bias", "q", "cpos", "count")
+    rec = {k: [] for k in keys}
+    length = np.zeros(n, dtype=int)  # frames of each biped
+    buf = _FrameBuffers(model, evaluator, n)
+    evaluator.start(*args, draws=draws)
     evaluator.advance(0, 0, begin=True)  # the warm-up: frame 0
+    live = np.ones(n, dtype=bool)
     for t in range(evaluator.n_steps + 1):
         if t:
             evaluator.advance(t - 1, t, begin=False)
-            if int(evaluator.ep.ended[0]) != END_TIME and int(evaluator.ep.steps[0]) < t:
-                break  # the episode ended before step t
         buf.read(evaluator)
-        out["pos"].append(buf.pos.copy())
-        out["quat"].append(mat_to_quat(buf.rot))
-        out["com"].append((buf.com * mass[:, None]).sum(0) / mass.sum())
-        out["act"].append(_sigmoid(buf.y + buf.bias))
-        out["q"].append(buf.q[: model.n_joints].copy())
-        out["cpos"].append(buf.cpos.copy())
-        out["ccount"].append(int(buf.count[0]) if t else 0)
-    return BipedTrajectory(
-        body_pos=np.array(out["pos"]),
-        body_quat=np.array(out["quat"]),
-        com=np.array(out["com"]),
-        activation=np.array(out["act"]),
-        joint_q=np.array(out["q"]),
-        contact_pos=np.array(out["cpos"]),
-        contact_count=np.array(out["ccount"]),
-        dt=float(cfg.physics.dt),
-    )
+        if t:  # a biped whose episode ended before step t has no frame t
+            live &= (buf.ended == END_TIME) | (buf.steps >= t)
+        if not live.any():
+            break
+        length += live
+        for k in keys:
+            rec[k].append(getattr(buf, k).copy())
+    a = {k: np.stack(v, axis=1) for k, v in rec.items()}  # [n, T, ...]
+    a["count"][:, 0] = 0  # frame 0: before the first step's contacts
+    com = (a["com"] * mass[:, None, :, None]).sum(2) / mass.sum(1)[:, None, None]
+    return [
+        BipedTrajectory(
+            body_pos=a["pos"][i, :m],
+            body_quat=mat_to_quat(a["rot"][i, :m]),
+            com=com[i, :m],
+            activation=_sigmoid(a["y"][i, :m] + a["bias"][i, :m]),
+            joint_q=a["q"][i, :m, : model.n_joints],
+            contact_pos=a["cpos"][i, :m],
+            contact_count=a["count"][i, :m].astype(int),
+            dt=float(cfg.physics.dt),
+        )
+        for i, m in enumerate(length)
+    ]
 
 
 def gait_of(cfg, champ: Champion, evaluator, ended: int | None = None, traj=None) -> dict:
