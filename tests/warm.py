@@ -44,6 +44,7 @@ class _Job:
     argv: list[str]
     wanted_by: tuple[str, ...]  # node-id prefixes of the tests that use its output
     last: bool  # those tests run at the session's end (``reorder``)
+    env: dict = field(default_factory=dict)  # environment variables besides the session's
     done: threading.Event = field(default_factory=threading.Event)
     started: bool = False
     returncode: int | None = None
@@ -51,7 +52,8 @@ class _Job:
     stderr: str = ""
 
     def run(self) -> None:
-        env = {**os.environ, "PYTHONPATH": str(ROOT), "ENABLE_TAICHI_HEADER_PRINT": "0"}
+        env = {**os.environ, "PYTHONPATH": str(ROOT), "ENABLE_TAICHI_HEADER_PRINT": "0",
+               **self.env}  # fmt: skip
         try:
             r = subprocess.run(self.argv, cwd=ROOT, env=env, capture_output=True, text=True,
                                timeout=JOB_TIMEOUT_S)  # fmt: skip
@@ -66,12 +68,14 @@ _JOBS: dict[str, _Job] = {}
 _LOCK = threading.Lock()
 
 
-def job(name: str, argv: list[str], *wanted_by: str, last: bool = True) -> None:
-    """Register the subprocess ``argv`` (run in the repository root) as ``name``, wanted by
-    the tests whose node ids start with one of ``wanted_by``; with ``last``, those tests
-    read its output (``output``) and run at the session's end (``reorder``). Test modules
-    call this at import, that is at collection."""
-    _JOBS.setdefault(name, _Job(list(argv), wanted_by, last))
+def job(
+    name: str, argv: list[str], *wanted_by: str, last: bool = True, env: dict | None = None
+) -> None:
+    """Register the subprocess ``argv`` (run in the repository root, with ``env`` added to
+    the environment) as ``name``, wanted by the tests whose node ids start with one of
+    ``wanted_by``; with ``last``, those tests read its output (``output``) and run at the
+    session's end (``reorder``). Test modules call this at import, that is at collection."""
+    _JOBS.setdefault(name, _Job(list(argv), wanted_by, last, env=dict(env or {})))
 
 
 def reorder(items: list) -> None:

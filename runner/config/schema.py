@@ -586,7 +586,11 @@ def table_warnings(path: str | Path, cfg: Config, overrides=()) -> list[str]:
         for t in tables
         if t in given and t not in reads
     ]
-    for key, why in ignored_keys(kind, cfg).items():
+    # A swept config: a key is unused when no point of the sweep uses it.
+    unused = [ignored_keys(kind, point) for _, point in sweep_points(cfg)]
+    for key, why in unused[0].items():
+        if any(key not in u for u in unused[1:]):
+            continue
         table, _, name = key.partition(".")
         if key in set_keys or name in (raw.get(table) or {}):
             lines.append(

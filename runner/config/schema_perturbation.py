@@ -101,8 +101,9 @@ class Perturbation:
             return [
                 (
                     "push_window",
-                    f"must end within fitness.episode = {episode:g} s, got "
-                    f"[{self.push_window[0]:g}, {self.push_window[1]:g}]",
+                    f"must end within fitness.episode = {episode:g} s for the push of "
+                    f"perturbation.push_impulse, got [{self.push_window[0]:g}, "
+                    f"{self.push_window[1]:g}]",
                 )
             ]
         return []

@@ -139,9 +139,8 @@ def write_effects(rundir, cfg, rows: list[dict], effects: list[dict]) -> None:
         f"{evo.generations} each (adaptive CTRNNs unless the file says otherwise). Effect = "
         "mean at the second level minus mean at the first, over the design points.",
         "",
-        "| key | levels | best fitness (m) | effect | walker fraction | effect "
-        "| 8-s fraction | effect |",
-        "|---|---|---|---|---|---|---|---|",
+        "| key | levels | " + " | ".join(f"{label} | effect" for _, label in RESPONSES) + " |",
+        "|---|---|" + "---|---|" * len(RESPONSES),
     ]
     for e in effects:
         cells = []
@@ -154,14 +153,18 @@ def write_effects(rundir, cfg, rows: list[dict], effects: list[dict]) -> None:
         "",
         "## Points",
         "",
-        "| point | best (mean, max) | walkers | champions' gait classes | hip periods (steps) |",
-        "|---|---|---|---|---|",
+        "| point | best (mean, max) | walkers | champions' gait classes | held-out replays "
+        "walking | robust walkers | hip periods (steps) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         periods = ", ".join("n/a" if p is None else f"{p:.0f}" for p in r["hip_periods"])
+        held = r.get("heldout_walkers")
+        held = "n/a" if held is None else ", ".join(str(w) for w in held)
         lines.append(
             f"| {r['point']} | {r['best_mean']:.2f}, {r['best_max']:.2f} | "
-            f"{r['walker_fraction']:.2f} | {', '.join(r['classes'])} | {periods} |"
+            f"{r['walker_fraction']:.2f} | {', '.join(r['classes'])} | {held} | "
+            f"{r['robust_fraction']:.2f} | {periods} |"
         )
     rundir.write_text("tables/main_effects.md", "\n".join(lines) + "\n")
 

@@ -1,66 +1,109 @@
-"""The committed champions (experiments/champions/*.toml) keep their gait: the walkers
-(``*_walker.toml``) are still walkers.
+"""The committed champions (experiments/champions/*.toml) are robust walkers: the walkers
+(``*_walker.toml``) walk in at least ``FLOOR`` of ``TRIALS`` replays under held-out node
+noise of variance ``NOISE``, under Taichi's default fast math and under IEEE arithmetic
+(``TI_FAST_MATH=0``).
 
-Each file is a champion's decoded network plus the resolved config it evolved under
-(``cpg champion``); replayed by the evaluation kernel, its gait class must be the
-committed one, a walker for every ``*_walker.toml`` (``runner.measure.gait``: 8 s in the height
-band, >= 6 alternating steps, >= 2 m), and its fitness the committed one. A change of
-the physics, the network or the episode that breaks walking fails here. The simple-biped
-champions share one compiled kernel (a few minutes cold, then the offline cache); the
-complete biped's kernel is another, larger compile, so its check is marked ``slow``, as are
-the champions kept for a study that are no walkers (``modulation_step_lunger``).
+A test of a chaotic outcome asks "k of n perturbed replays walk", never "these bits": a
+walker that walks at one float rounding only is a trajectory, not a gait (issue 21), and
+a change of the kernels or of the CPU moves the rounding. Each file is a champion's
+decoded network plus the resolved config it evolved under (``cpg champion``); its replays
+are ``runner.measure.robustness``'s (held-out draws, side by side in one batch, every
+gait classed by ``runner.measure.gait``). The IEEE replays run in a subprocess started
+with the session (``tests/warm.py``: Taichi compiles the kernel again without fast math).
+The simple-biped champions share one compiled kernel; the complete biped's is another,
+larger compile, so its checks are marked ``slow``, as is the replay of the champions kept
+for a study that are no walkers (``modulation_step_lunger``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from runner.evolution.episode import END_LOW, END_TIME
+from runner.measure import robustness
 from runner.see import replay
+from tests import warm
 
 CHAMPIONS = sorted(
     (Path(__file__).resolve().parents[2] / "experiments" / "champions").glob("*.toml")
 )
-# Bit-identical on the machine that made them. The committed walkers are not robust to
-# a change of the float rounding: under Taichi's fast_math=False 4 of the 5 simple ones
-# fall, and node noise of variance 1e-12 leaves 0-5 of 16 replays walking
-# (bench/walker_robustness.py, bench/RESULTS.md). A CPU whose vector units make LLVM round
-# otherwise may fail here; the 5% covers a distance that shifts while the gait holds.
-_TOL_DISTANCE_REL = 0.05
+FLOOR, TRIALS, NOISE = 12, 16, 1e-4  # issue 21: at least 12 of 16 walk at variance 1e-4
+SEED = 0  # of the held-out draws (robustness.seed's default)
 
 
 def _complete(path: Path) -> bool:
     return 'biped = "complete"' in path.read_text()
 
 
+WALKERS = [p for p in CHAMPIONS if p.stem.endswith("_walker")]
+SIMPLE_WALKERS = [p for p in WALKERS if not _complete(p)]
+
+
+def walkers_of(path: Path) -> int:
+    """Walkers among the champion's TRIALS replays at node noise NOISE (this process's
+    fast-math setting)."""
+    cfg, champ, _ = replay.load_champion_file(path)
+    evaluator = replay.make_evaluator(cfg)
+    (row,) = robustness.measure(cfg, champ, evaluator, [("noise", NOISE)], TRIALS, SEED)
+    return row["walkers"]
+
+
+def main() -> int:
+    """``python -m tests.runner.test_champions``: the simple walkers' counts as JSON (the
+    IEEE job runs it with ``TI_FAST_MATH=0``)."""
+    from runner.taichi_env import init_taichi
+
+    init_taichi(quiet=True)
+    print(json.dumps({p.stem: walkers_of(p) for p in SIMPLE_WALKERS}))
+    return 0
+
+
+_IEEE = "champions-ieee"
+warm.job(_IEEE, [sys.executable, "-m", "tests.runner.test_champions"],
+         warm.node(__file__, "test_committed_walker_is_robust_under_ieee_arithmetic"),
+         env={"TI_FAST_MATH": "0"})  # fmt: skip
+
+
+def _param(p: Path):
+    return pytest.param(p, marks=pytest.mark.slow) if _complete(p) else p
+
+
+@pytest.mark.parametrize("path", [_param(p) for p in WALKERS], ids=[p.stem for p in WALKERS])
+def test_committed_walker_is_robust(path):
+    walkers = walkers_of(path)
+    assert walkers >= FLOOR, f"{path.stem}: {walkers} of {TRIALS} replays walk at {NOISE:g}"
+
+
+@pytest.mark.parametrize("path", SIMPLE_WALKERS, ids=[p.stem for p in SIMPLE_WALKERS])
+def test_committed_walker_is_robust_under_ieee_arithmetic(path):
+    counts = json.loads(warm.output(_IEEE).strip().splitlines()[-1])
+    walkers = counts[path.stem]
+    assert walkers >= FLOOR, f"{path.stem}: {walkers} of {TRIALS} IEEE replays walk at {NOISE:g}"
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "path",
-    [
-        p
-        if p.stem.endswith("_walker") and not _complete(p)
-        else pytest.param(p, marks=pytest.mark.slow)
-        for p in CHAMPIONS
-    ],
-    ids=[p.stem for p in CHAMPIONS],
+    [p for p in CHAMPIONS if not p.stem.endswith("_walker")],
+    ids=[p.stem for p in CHAMPIONS if not p.stem.endswith("_walker")],
 )
-def test_committed_champion_keeps_its_gait(path):
+def test_committed_study_champion_keeps_its_gait_class(path):
     cfg, champ, committed = replay.load_champion_file(path)
     evaluator = replay.make_evaluator(cfg)
-    fitness, result = replay.evaluate(cfg, champ, evaluator)
+    _, result = replay.evaluate(cfg, champ, evaluator)
     gait = replay.gait_of(cfg, champ, evaluator, int(result["ended"][0]))
     assert gait["gait_class"] == committed["gait_class"], gait
-    if path.stem.endswith("_walker"):
-        assert gait["gait_class"] == "walker", gait
-    assert fitness == pytest.approx(champ.fitness, rel=_TOL_DISTANCE_REL)
 
 
 def test_there_are_walker_champions_for_flat_slope_and_complete():
     kinds = set()
-    for p in (p for p in CHAMPIONS if p.stem.endswith("_walker")):
+    for p in WALKERS:
         text = p.read_text()
         kinds.add("complete" if _complete(p) else "slope" if "slope_deg = 8.6" in text else "flat")
     assert kinds >= {"flat", "slope", "complete"}
@@ -85,3 +128,7 @@ def test_at_rest_the_servo_stand_mapping_holds_the_standing_pose():
         assert abs(result["distance"][0]) < 0.05, mapping
     assert ended["servo"][0] == END_LOW and ended["servo"][1] < 50
     assert ended["servo_stand"] == (END_TIME, 800)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -412,10 +412,15 @@ class _FailingEvaluator:
 
     n_steps = 30
 
+    def __init__(self):
+        from physics.model import build_model
+
+        self.model = build_model("chain", chain_links=2)
+
     def configure(self, cfg) -> None:
         pass
 
-    def evaluate(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None):
+    def evaluate(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None, draws=None):
         b = len(weight)
         errno = np.arange(b) % 5
         return {

@@ -123,6 +123,7 @@ CHANGES = {
     "fitness.target_speed": "0.5",
     "fitness.height_lo": "0.7",
     "fig2.period_tolerance": "0.001",
+    "perturbation.push_window": "[0.0, 0.2]",
 }
 
 # Keys that never change what a run computes, by design, and the test that proves it.
