@@ -176,7 +176,7 @@ def main(argv=None) -> int:
     import numpy as np
 
     import tests.bodies  # noqa: F401 (the chain body)
-    from runner.evolution.episode import Evaluator
+    from runner.evolution.evaluator import Evaluator
     from runner.taichi_env import init_taichi
 
     a = argparse.ArgumentParser()

@@ -78,7 +78,7 @@ def estimate(cfg) -> Cost | None:
 def _per_biped(cfg) -> float:
     """Bytes of one biped's physics, network and episode state (from the field shapes:
     dense mass matrix and its factors, per-body frames, the contact rows)."""
-    from runner.evolution.episode import build_biped
+    from runner.evolution.evaluator import build_biped
 
     model = build_biped(cfg.physics)
     n_dof, n_joints = model.n_dofs, model.n_joints

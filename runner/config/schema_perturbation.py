@@ -11,15 +11,18 @@ score each genome over ``fitness.trials`` episodes, each under its own draw of:
   horizontal push, and relative jitter of the motors' torque bounds and of the segments'
   masses (``runner.evolution.trials`` draws them).
 
-``[robustness]`` is how a champion is tested afterwards: ``trials`` replays under
-held-out draws (never the training ones) of node noise of ``noise_variance``; a champion
-is a *robust walker* when at least ``robust_walkers`` of them are walkers
-(``runner.measure.gait``). ``cpg robustness`` draws whole robustness curves.
+``[robustness]`` is how a run's champion is chosen and tested afterwards: ``champion =
+"validated"`` picks it among the generations' champions by a score on fresh validation
+draws; ``trials`` replays under held-out draws (never the training ones) of node noise of
+``noise_variance`` test it, and it is a *robust walker* when at least ``robust_walkers`` of
+them are walkers (``runner.measure.gait``). ``cpg robustness`` draws whole robustness
+curves.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 from runner.config.loader import meta
 
@@ -140,6 +143,21 @@ class Robustness:
         default=0,
         metadata=meta(doc="seed of the held-out draws (their own stream)", ge=0),
     )
+    champion: Literal["best", "validated"] = field(
+        default="best",
+        metadata=meta(
+            doc="each run's champion: best, the generation champion of the highest fitness; "
+            "validated, every generation's champion scored again on validation_trials fresh "
+            "draws of the training perturbations (a stream of their own, neither training nor "
+            "held-out) and the best by that score (the maximum of a noisy fitness is biased "
+            "toward a lucky draw)"
+        ),
+    )
+    validation_trials: int = field(
+        default=16,
+        metadata=meta(doc="champion = validated: draws each generation champion is scored on",
+                      ge=1),
+    )  # fmt: skip
 
     def check(self) -> list[tuple[str, str]]:
         if self.trials and self.robust_walkers > self.trials:

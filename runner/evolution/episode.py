@@ -25,27 +25,23 @@ the last in-band pose, how the episode ended and the steps run; the host
 stay in ``physics`` and ``ctrnn``; this module only wires them together.
 
 Bit-reproducibility: a biped reads and writes only its own rows of every field, the
-noise is a counter hash of (seed, net_id, step, i_n) with ``net_id`` a hash of the
-network's own parameters (``genome_ids``), and the containers keep a fixed capacity
+noise is a counter hash of (seed, net_id, step, i_n) with ``net_id`` the trial's key
+(``runner.evolution.trials``) or a hash of the network's own parameters
+(``runner.evolution.evaluator.genome_ids``), and the containers keep a fixed capacity
 (field shapes are compile-time constants in Taichi), so a biped's result does not depend
 on the batch it shares, its slot in it, or the thread count.
 """
-
-import zlib
 
 import numpy as np
 import taichi as ti
 
 from ctrnn import kernels as ctrnn_kernels
-from ctrnn.fields import CTRNNFields
-from physics import api as physics_api
 from physics.contacts import func_ground_separation
 from physics.kinematics import func_forward_kinematics
 from physics.solver import func_step as physics_step
 from runner.config.schema import steps
 from runner.config.schema_modulation import MAX_KNOTS
 from runner.config.schema_sensors import MAX_SENSORS
-from runner.evolution import trials
 
 MAPPING_VELOCITY = 0
 MAPPING_SERVO = 1
@@ -442,222 +438,3 @@ def kernel_episode(
         ep.distance[i_e] = distance
         ep.ended[i_e] = ended
         ep.steps[i_e] = n_done
-
-
-def genome_ids(weight, tau, bias0) -> np.ndarray:
-    """A noise key per network from its parameters (CRC-32 of their float32 bytes): the
-    node noise of a network depends on the network, not on its batch or slot, so a replay
-    or a re-evaluated elite sees the same noise. ``[B, ...] -> [B]`` uint32."""
-    rows = [
-        np.ascontiguousarray(np.concatenate([np.ravel(w), np.ravel(t), np.ravel(b)]), np.float32)
-        for w, t, b in zip(weight, tau, bias0, strict=True)
-    ]
-    return np.array([zlib.crc32(r.tobytes()) for r in rows], dtype=np.uint32)
-
-
-def build_biped(physics_cfg):
-    """The ``physics.model.BipedModel`` of a ``[physics]`` config table."""
-    from physics.model import build_model
-
-    kwargs = dict(
-        density=physics_cfg.density,
-        mass_scale=physics_cfg.mass_scale,
-        motor_max_torque=physics_cfg.motor_max_torque,
-        joint_armature=physics_cfg.armature,
-        foot_arc_deg=physics_cfg.foot_arc_deg,
-        foot_segment_length=physics_cfg.foot_segment_length,
-    )
-    body = physics_cfg.body
-    return build_model(body.kind, **kwargs, **dict(body.options))
-
-
-class Evaluator:
-    """Owns the Taichi containers of a fixed ``capacity`` and evaluates batches of networks.
-
-    Args:
-        cfg: the ``runner.config.schema.Config`` (its ``physics``, ``ctrnn``, ``fitness`` and
-            ``coupling`` tables are read).
-        capacity: bipeds per launch; larger batches are split. Keep it fixed for a
-            process: every new capacity is a new compilation. ``configure`` takes another
-            config of the same body structure without one.
-    """
-
-    def __init__(self, cfg, capacity: int):
-        p = cfg.physics
-        self.capacity = int(capacity)
-        self.model = build_biped(p)
-        self.n_neurons = self.model.n_joints
-        self.model_fields = physics_api.ModelFields(self.model)
-        self.params = physics_api.SimParams(*self._sim_values(p))
-        self.state = physics_api.StateFields(self.model_fields, self.capacity, p.max_contacts)
-        self.net = CTRNNFields(self.capacity, self.n_neurons)
-        self.ep = EpisodeFields(self.capacity, self.n_neurons)
-        self.settings = EpisodeSettings(**EpisodeSettings.values_from_config(cfg, self.model))
-        self._set_physics(p, self.model)
-        self.cfg = cfg  # the config of the last configure (read it, never assign it)
-
-    @staticmethod
-    def _sim_values(p) -> tuple:
-        return (
-            p.dt,
-            physics_api.GRAVITY,
-            p.ground_profile,
-            p.friction,
-            p.iterations,
-            p.erp,
-            physics_api.DEFAULT_SLOP,
-            p.cfm,
-        )
-
-    def _set_physics(self, p, model) -> None:
-        self.physics_cfg = p
-        self.model = model
-
-    def accepts(self, cfg) -> bool:
-        """Whether ``configure(cfg)`` can reuse this evaluator's compiled kernels: the
-        same body structure (``physics.api.ModelFields.structure``) and contact capacity."""
-        p = cfg.physics
-        if p == self.physics_cfg:
-            return True
-        if p.max_contacts != self.physics_cfg.max_contacts:
-            return False
-        mf = self.model_fields
-        return mf.structure(build_biped(p)) == mf.structure(mf.model)
-
-    def configure(self, cfg) -> None:
-        """Take ``cfg``'s settings: episode, network, coupling and fitness, and a
-        ``[physics]`` table of the same body structure (masses, sole, slope, armature,
-        contact softness are values in fields: no recompile). ValueError otherwise."""
-        p = cfg.physics
-        if p != self.physics_cfg:
-            if not self.accepts(cfg):
-                raise ValueError("the evaluator was built for another body structure")
-            model = build_biped(p)
-            self.model_fields.assign(model)
-            self.params.set(*self._sim_values(p))
-            self._set_physics(p, model)
-        self.cfg = cfg
-        self.settings.set(**EpisodeSettings.values_from_config(cfg, self.model))
-
-    @property
-    def n_steps(self) -> int:
-        """Physics steps of an episode: episode / physics.dt (800 for 8 s at 0.01 s)."""
-        return int(self.settings.value("n_steps"))
-
-    def unperturbed(self, weight, tau, bias0) -> trials.Draws:
-        """The draws of the paper's deterministic episode for these networks (node noise,
-        if any, keyed by each network's own parameters: ``genome_ids``)."""
-        slope = self.physics_cfg.ground_profile.slope_at(0.0)
-        return trials.unperturbed(self.model, slope, genome_ids(weight, tau, bias0))
-
-    def evaluate(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None, draws=None):
-        """Run the episodes of a batch of networks under the configured settings
-        (``configure``: adaptation rule, coef schedule, bias clip, coupling, band).
-
-        Args:
-            weight: [B, n, n] (``weight[i_e, i_post, i_pre]``), tau [B, n] (network time
-                units), bias0 [B, n]: decoded parameters (``runner.evolution.genome.decode``).
-            adapt: [B] int, 1 for adaptive networks.
-            sensor_weight: [B, n, MAX_SENSORS] sensor-to-input weights, coef_gain [B]
-                (``runner.evolution.genome.decode_sensors``); None: zeros (no sensors).
-            draws: the B bipeds' trial draws (``runner.evolution.trials.Draws``); None:
-                ``unperturbed``.
-
-        Returns:
-            dict of arrays: ``distance`` [B] (m, float64), ``ended`` (END_*), ``steps``
-            (physics steps run), ``errno`` (physics error code, 0 = ok), and
-            ``segment_distance`` [B, MAX_KNOTS] (``EpisodeFields``).
-        """
-        n_total = len(weight)
-        if draws is None:
-            draws = self.unperturbed(weight, tau, bias0)
-        out = {k: [] for k in ("distance", "ended", "steps", "errno", "segment_distance")}
-        for lo in range(0, n_total, self.capacity):
-            hi = min(lo + self.capacity, n_total)
-            sw = None if sensor_weight is None else sensor_weight[lo:hi]
-            gain = None if coef_gain is None else coef_gain[lo:hi]
-            part = draws.rows(slice(lo, hi))
-            self.start(weight[lo:hi], tau[lo:hi], bias0[lo:hi], adapt[lo:hi], sw, gain, part)
-            t = 0
-            while t < self.n_steps:
-                t = self.advance(t, min(t + LAUNCH_STEPS, self.n_steps))
-            for k, v in self.result().items():
-                out[k].append(v)
-        return {k: np.concatenate(v) for k, v in out.items()}
-
-    def _pad(self, a: np.ndarray, fill: float) -> np.ndarray:
-        """``a`` extended along axis 0 to the capacity (unused slots are never simulated)."""
-        pad = np.full((self.capacity - len(a),) + a.shape[1:], fill, dtype=np.float64)
-        return np.concatenate([np.asarray(a, dtype=np.float64), pad])
-
-    def start(
-        self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None, draws=None
-    ) -> None:
-        """Load a batch (at most ``capacity`` networks) and reset the bipeds; then
-        ``advance`` runs the warm-up and the steps (arguments as ``evaluate``)."""
-        b = len(weight)
-        if b > self.capacity:
-            raise ValueError(f"{b} networks exceed the capacity {self.capacity}")
-        self._batch = b
-        n = self.n_neurons
-        self.net.synapse_weight.from_numpy(self._pad(weight, 0.0).astype(np.float32))
-        self.net.neuron_tau.from_numpy(self._pad(tau, 1.0).astype(np.float32))
-        self.net.neuron_bias.from_numpy(self._pad(bias0, 0.0).astype(np.float32))
-        self.net.neuron_y.from_numpy(np.zeros((self.capacity, n), np.float32))
-        self.net.neuron_input.from_numpy(np.zeros((self.capacity, n), np.float32))
-        if draws is None:
-            draws = self.unperturbed(weight, tau, bias0)
-        if len(draws) != b:
-            raise ValueError(f"{len(draws)} draws for {b} networks")
-        ids = np.zeros(self.capacity, dtype=np.uint32)
-        ids[:b] = draws.net_id
-        self.net.net_id.from_numpy(ids)
-        self.ep.adapt.from_numpy(self._pad(adapt, 0).astype(np.int32))
-        if sensor_weight is None:
-            sensor_weight = np.zeros((b, n, MAX_SENSORS))
-        if coef_gain is None:
-            coef_gain = np.zeros(b)
-        self.ep.sensor_weight.from_numpy(self._pad(sensor_weight, 0.0).astype(np.float32))
-        self.ep.coef_gain.from_numpy(self._pad(coef_gain, 0.0).astype(np.float32))
-        physics_api.kernel_clear(self.state)
-        pad = draws.rows(np.minimum(np.arange(self.capacity), b - 1))  # slots past b: unused
-        self.state.base_pos.from_numpy(pad.base_pos)
-        self.state.base_quat.from_numpy(pad.base_quat)
-        self.state.joint_q.from_numpy(pad.joint_q)
-        self.state.qvel.from_numpy(pad.qvel)
-        self.state.body_mass_scale.from_numpy(pad.mass_scale)
-        bound = float(self.physics_cfg.motor_max_torque)
-        self.state.joint_max_torque.from_numpy(bound * pad.motor_scale)
-        self.ep.motor_scale.from_numpy(pad.motor_scale)
-        self.ep.push_step.from_numpy(pad.push_step)
-        self.ep.push_dv.from_numpy(pad.push_dv)
-
-    def advance(self, t_begin: int, t_end: int, begin: bool | None = None) -> int:
-        """Physics steps t_begin .. t_end-1 of the loaded batch, after the warm-up when
-        ``begin`` (default: t_begin == 0). Returns t_end."""
-        if begin is None:
-            begin = t_begin == 0
-        kernel_episode(
-            self.model_fields,
-            self.state,
-            self.params,
-            self.net,
-            self.ep,
-            self.settings,
-            self._batch,
-            int(begin),
-            t_begin,
-            t_end,
-        )
-        return t_end
-
-    def result(self) -> dict:
-        """The loaded batch's episode results so far (see ``evaluate``)."""
-        b = self._batch
-        return {
-            "distance": self.ep.distance.to_numpy()[:b],
-            "ended": self.ep.ended.to_numpy()[:b],
-            "steps": self.ep.steps.to_numpy()[:b],
-            "errno": self.state.errno.to_numpy()[:b],
-            "segment_distance": self.ep.segment_distance.to_numpy()[:b],
-        }

@@ -4,7 +4,7 @@ An experiment expands into runs (``expand_runs``): for every strategy of
 ``evolution.strategies`` and every replicate k < ``evolution.runs`` one GA run whose seed
 is derived from (experiment seed, strategy, k) alone. Per generation, every run's
 population is decoded (``runner.evolution.genome``), all of them are evaluated by
-``runner.evolution.episode.Evaluator`` (``evolution.batch_bipeds`` per kernel launch), scored
+``runner.evolution.evaluator.Evaluator`` (``evolution.batch_bipeds`` per kernel launch), scored
 (``score``), summarised, and told to their GA (``runner.evolution.ga``). Then the whole state is
 written atomically to ``checkpoint.npz`` and ``generations.csv`` is rewritten.
 
@@ -26,6 +26,7 @@ The history's episode counts (``ended_*``, ``failed*``) count every trial.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass
 
@@ -35,7 +36,8 @@ import ctrnn
 from runner.config.schema import dump_config, same_config
 from runner.config.schema_execution import without_execution
 from runner.evolution import ga, genome, trials
-from runner.evolution.episode import END_ERROR, END_HIGH, END_LOW, END_TIME, Evaluator
+from runner.evolution.episode import END_ERROR, END_HIGH, END_LOW, END_TIME
+from runner.evolution.evaluator import Evaluator
 from runner.experiments import networks
 
 CHECKPOINT = "checkpoint.npz"
@@ -270,6 +272,27 @@ class Evolution:
         )
         return net + self.cfg.sensors.decode(sensor_genes, self.n_neurons)
 
+    def evaluate_trials(self, networks, draws, k: int):
+        """(fitness [G], scores [G k], failed [G k], the evaluator's result) of G networks
+        ``(weight, tau, bias0, adapt, sensor_weight, coef_gain)``, each run k times, network
+        j's trial t under ``draws`` row j k + t; fitness is ``fitness.aggregate`` of its k."""
+        result = self.evaluator.evaluate(*(np.repeat(a, k, axis=0) for a in networks), draws=draws)
+        scores, failed = score(result, self.cfg)
+        return trials.aggregate(scores.reshape(-1, k), self.cfg.fitness), scores, failed, result
+
+    def validate(self, r: RunSpec, genes: np.ndarray) -> np.ndarray:
+        """[G] the score of each of run ``r``'s genomes ``genes`` (rows of NaN: NaN) on the
+        run's validation draws (``runner.evolution.trials.validation``)."""
+        out = np.full(len(genes), np.nan)
+        rows = np.flatnonzero(~np.isnan(genes).any(axis=1))
+        if len(rows):
+            draws = trials.validation(self.cfg, self.evaluator.model, r.seed)
+            weight, tau, bias0, sensor_weight, coef_gain = self.decode(r, genes[rows])
+            adapt = np.full(len(rows), int(genome.get_strategy(r.strategy).adapts))
+            nets = (weight, tau, bias0, adapt, sensor_weight, coef_gain)
+            out[rows] = self.evaluate_trials(nets, draws.tile(len(rows)), len(draws))[0]
+        return out
+
     def step(self) -> dict:
         """Evaluate the current generation of every run, record it, tell the GAs."""
         cfg, evo = self.cfg, self.cfg.evolution
@@ -286,14 +309,11 @@ class Evolution:
         draws = trials.Draws.concat(
             [trials.training(cfg, model, r.seed, g).tile(pop) for r in self.runs]
         )
-        networks_k = [
-            np.repeat(a, k, axis=0) for a in (weight, tau, bias0, adapt, sensor_weight, coef_gain)
-        ]
         t0 = time.monotonic()
-        result = self.evaluator.evaluate(*networks_k, draws=draws)
+        fitness, scores, failed, result = self.evaluate_trials(
+            (weight, tau, bias0, adapt, sensor_weight, coef_gain), draws, k
+        )
         eval_s = time.monotonic() - t0
-        scores, failed = score(result, cfg)
-        fitness = trials.aggregate(scores.reshape(-1, k), cfg.fitness)
         n_net_steps = cfg.fitness.warmup_steps + self.evaluator.n_steps
         told = []
         for i, r in enumerate(self.runs):
@@ -374,14 +394,29 @@ class Evolution:
         self.write_champions()
 
     def write_champions(self) -> None:
-        """``champions.npz``: per run the final best and every generation's best, as genomes
-        and decoded parameters (weight, tau, bias0)."""
+        """``champions.npz``: per run the final champion and every generation's best, as
+        genomes and decoded parameters (weight, tau, bias0). The final champion is the
+        generation best of the highest fitness, or (``robustness.champion = "validated"``)
+        of the highest validation score (``validate``; saved as ``final_validation``);
+        ``final_generation`` says which generation's it is."""
         arrays = {}
+        validated = self.cfg.robustness.champion == "validated"
+        phase = self.progress.phase("validation") if validated else contextlib.nullcontext()
+        with phase:
+            chosen = {}
+            for i, r in enumerate(self.runs):
+                if validated:
+                    score_g = self.validate(r, self.champions[i])
+                    arrays[f"{r.strategy}_{r.replicate:03d}_final_validation"] = score_g
+                else:
+                    score_g = self.history[i, :, 0]
+                chosen[i] = int(np.nanargmax(score_g))
         for i, r in enumerate(self.runs):
             gens = self.champions[i]
             f = self.history[i, :, 0]
-            final = gens[int(np.nanargmax(f))][None]
+            final = gens[chosen[i]][None]
             key = f"{r.strategy}_{r.replicate:03d}"
+            arrays[f"{key}_final_generation"] = np.array(chosen[i])
             for what, genes in (("final", final), ("generation", gens)):
                 weight, tau, bias, sensor_weight, coef_gain = self.decode(r, genes)
                 arrays[f"{key}_{what}_genome"] = genes

@@ -5,7 +5,7 @@ A *draw* fixes everything a trial perturbs: the node-noise key (``net_id``, Fig.
 of ``ctrnn.noise_variance`` keyed by the counter hash of ``ctrnn.noise``), the initial pose
 and joint rates, the push (physics step and velocity change) and the factors on each
 motor's torque bound and each segment's mass. ``Draws`` holds one row per biped and is
-what ``runner.evolution.episode.Evaluator`` loads.
+what ``runner.evolution.evaluator.Evaluator`` loads.
 
 Keys (``numpy.random.SeedSequence`` words, each stream its own):
 
@@ -13,8 +13,10 @@ Keys (``numpy.random.SeedSequence`` words, each stream its own):
   generation gets the same ``fitness.trials`` draws (common random numbers: the ranking
   compares genomes, not luck), and each generation new ones, so an elite cannot keep a
   lucky draw;
+- validation, ``(run seed, STREAM_VALIDATION, trial)``: the draws that choose a run's
+  champion among its generations' champions (``robustness.champion = "validated"``);
 - held-out, ``(seed, STREAM_HELDOUT, replay)``: the robustness replays
-  (``runner.measure.robustness``), never a training draw.
+  (``runner.measure.robustness``), never a training or validation draw.
 
 Every draw takes the same numbers from its generator whichever perturbations act, so a
 perturbation switched on or off leaves the others' draws as they were. With nothing
@@ -33,6 +35,7 @@ from runner.config.schema_perturbation import JITTER_CLIP
 
 STREAM_TRAINING = 0x5452  # "TR"
 STREAM_HELDOUT = 0x484F  # "HO"
+STREAM_VALIDATION = 0x5641  # "VA"
 NO_PUSH = -1  # push_step of a trial without a push
 
 
@@ -147,6 +150,12 @@ def training(cfg, model, run_seed: int, generation: int) -> Draws:
     genomes)."""
     keys = [(run_seed, STREAM_TRAINING, generation, k) for k in range(cfg.fitness.trials)]
     return _draws(cfg, model, keys)
+
+
+def validation(cfg, model, run_seed: int) -> Draws:
+    """The ``robustness.validation_trials`` validation draws of one run."""
+    n = cfg.robustness.validation_trials
+    return _draws(cfg, model, [(run_seed, STREAM_VALIDATION, k) for k in range(n)])
 
 
 def heldout(cfg, model, seed: int, n: int) -> Draws:

@@ -110,7 +110,7 @@ IGNORED: dict[str, dict[str, tuple[Callable[[Any], bool] | None, str]]] = {
                 None,
                 "the feedback study classes its champions' gaits without robustness replays",
             )
-            for key in ("trials", "noise_variance", "robust_walkers", "seed")
+            for key in ("trials", "noise_variance", "robust_walkers", "seed")  # not champion
         },
         **{
             key: (

@@ -306,6 +306,7 @@ def _fmt_period(period) -> str:
 def cmd_champion(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from runner.measure import robustness
     from runner.rundir import RunDir
     from runner.see import replay
     from runner.taichi_env import init_taichi
@@ -331,6 +332,7 @@ def cmd_champion(args: argparse.Namespace) -> int:
     evaluator = replay.make_evaluator(cfg)
     fitness, result = replay.evaluate(cfg, champ, evaluator)
     gait = replay.gait_of(cfg, champ, evaluator, int(result["ended"][0]))
+    rob = robustness.champion_robustness(cfg, champ, evaluator)
     lines = [
         f"Champion {champ.key} of {args.dir} (cpg champion); replay with: "
         f"cpg replay {out} --out DIR",
@@ -338,6 +340,12 @@ def cmd_champion(args: argparse.Namespace) -> int:
         f"gait: {gait['gait_class']}, {gait['duration_s']:.2f} s, {gait['distance_m']:.3f} m, "
         f"steps {gait['steps_left']} + {gait['steps_right']}, hip period "
         f"{_fmt_period(gait['hip_period_steps'])} steps; fitness {fitness:.6f} m",
+        ""
+        if rob is None
+        else (
+            f"robustness: {rob['walkers']} of {rob['trials']} held-out replays walk at node "
+            f"noise {rob['noise_variance']:g} (cpg robustness {out})"
+        ),
     ]
     header = "\n".join(line for line in lines if line)
     RunDir(out.parent).write_text(out.name, replay.champion_toml(cfg, champ, gait, header))

@@ -1,7 +1,7 @@
 """``cpg replay``: a saved champion re-simulated by the evaluation kernel and recorded.
 
 The champion (``champions.npz``, ``runner.evolution.evolve``) is decoded and evaluated
-exactly as during the evolution: ``runner.evolution.episode.Evaluator`` (the fused
+exactly as during the evolution: ``runner.evolution.evaluator.Evaluator`` (the fused
 episode kernel) scored by ``runner.evolution.evolve.score``, under the run
 directory's ``config.toml``. With no parameter changed, the replayed fitness
 equals the recorded one bit for bit.
@@ -57,13 +57,14 @@ class Champion:
 def _champion(key: str, arrays: dict) -> Champion:
     strategy, _, replicate = key.rpartition("_")
     f = np.asarray(arrays["generation_fitness"], dtype=np.float64)
+    chosen = arrays.get("final_generation")  # which generation's best is the champion
     sensor_weight = arrays.get("final_sensor_weight")
     return Champion(
         key=key,
         strategy=strategy,
         replicate=int(replicate),
         seed=int(arrays["seed"]),
-        fitness=float(np.nanmax(f)),
+        fitness=float(np.nanmax(f) if chosen is None else f[int(chosen)]),
         weight=np.asarray(arrays["final_weight"]),
         tau=np.asarray(arrays["final_tau"]),
         bias0=np.asarray(arrays["final_bias0"]),
@@ -139,7 +140,7 @@ def make_evaluator(cfg):
     a biped's episode does not depend on its batch). One per body structure and
     capacity is kept for the process (``Evaluator.accepts``: another mass, sole or slope
     is a change of values, not a recompile); it takes this ``cfg``'s settings."""
-    from runner.evolution.episode import Evaluator
+    from runner.evolution.evaluator import Evaluator
 
     capacity = cfg.evolution.batch_bipeds
     evaluator = next((e for e in _EVALUATORS.get(capacity, []) if e.accepts(cfg)), None)

@@ -19,7 +19,9 @@ def test_the_estimate_counts_every_biped_step_and_scales_with_the_population():
     cfg = load_config(QUICK)
     c = cost.estimate(cfg)
     evo = cfg.evolution
-    assert c.biped_steps == evo.runs * evo.population * evo.generations * 800
+    trials = cfg.fitness.trials  # the robust profile's 16 episodes per genome
+    assert trials == 16
+    assert c.biped_steps == evo.runs * evo.population * evo.generations * 800 * trials
     big = cost.estimate(load_config(QUICK, ["evolution.population=1000"]))
     assert big.memory["evolution.population"] == pytest.approx(
         10 * c.memory["evolution.population"]

@@ -376,7 +376,7 @@ def _fresh_process(cfg, nets, index, tmp: Path) -> dict:
         "import sys, numpy as np, tests.bodies\n"
         "from runner.taichi_env import init_taichi\n"
         "from runner.config.schema import load_config\n"
-        "from runner.evolution.episode import Evaluator\n"
+        "from runner.evolution.evaluator import Evaluator\n"
         "init_taichi(quiet=True)\n"
         "cfg = load_config('cfg.toml')\n"
         "n = np.load('nets.npz')\n"

@@ -71,7 +71,7 @@ def test_files_follow_the_paper_and_their_recipes_validate(name):
     assert expected[FILES[name]]
 
 
-TOY_RUNS = ("fig6_flat", "fig9_coef_activation", "mass", "walkers_screen")
+TOY_RUNS = ("fig6_flat", "fig9_coef_activation", "mass", "walkers_screen", "robust_screen_min")
 
 
 @pytest.fixture(scope="module")
@@ -111,6 +111,23 @@ def test_toy_screen_writes_main_effects(toy_runs):
     assert (d / "figures" / "main_effects.png").is_file()
     for c in res["points"][0]["champions"]:
         assert c["gait_class"] in ("walker", "shuffler", "lunger", "faller")
+
+
+def test_toy_robust_screen_measures_held_out_walking(toy_runs):
+    """The robust screen's 2 x 2 design (trials x training noise): every point's champions
+    carry their held-out robustness, and the screen's responses include it."""
+    res = json.loads((toy_runs["robust_screen_min"] / "results.json").read_text())
+    screen = res["screen"]
+    assert len(screen["points"]) == 4
+    assert {e["key"] for e in screen["main_effects"]} == {"noise_variance", "trials"}
+    for p in screen["points"]:
+        assert 0.0 <= p["heldout_walk_fraction"] <= 1.0 and p["robust_fraction"] == 0.0
+    for point in res["points"]:
+        for c in point["champions"]:
+            rob = c["robustness"]
+            assert rob["trials"] == 16 and rob["noise_variance"] == 1e-4
+            assert rob["walkers"] == 0 and rob["robust"] is False  # the chain has no feet
+    assert [r["robust_walkers"] for r in res["rows"]] == [0, 0, 0, 0]
 
 
 def test_toy_unswept_run(toy_runs):

@@ -222,3 +222,24 @@ def test_resume_with_trials_is_bit_identical(toy_ev, tmp_path):
     episodes = whole.history[:, :, 5:8].sum(axis=2)  # ended_time + low + high
     assert np.all(episodes == cfg.evolution.population * 3)  # every trial counted
     ev.configure(toy_ev[0])
+
+
+def test_a_validated_champion_is_the_best_generation_champion_on_fresh_draws(toy_ev, tmp_path):
+    from runner import saved
+
+    cfg, ev = toy_ev
+    cfg = _with(_noisy(cfg), robustness={"champion": "validated", "validation_trials": 5})
+    evo = _evolution(cfg, ev, tmp_path / "run")
+    evo.run()
+    champs = saved.champions(tmp_path / "run")
+    for i, r in enumerate(evo.runs):
+        c = champs[f"adaptive_{r.replicate:03d}"]
+        score = c["final_validation"]
+        assert score.shape == (cfg.evolution.generations,) and not np.isnan(score).any()
+        g = int(c["final_generation"])
+        assert g == int(np.argmax(score))
+        np.testing.assert_array_equal(c["final_genome"][0], evo.champions[i][g])
+        np.testing.assert_array_equal(score, evo.validate(r, evo.champions[i]))  # determinism
+        champ = replay.select(tmp_path / "run", "adaptive", r.replicate)
+        assert champ.fitness == evo.history[i, g, 0]  # the recorded fitness of that champion
+    ev.configure(toy_ev[0])
