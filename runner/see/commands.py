@@ -293,10 +293,18 @@ def _args_champion(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--rank", type=int, default=0, metavar="R", help="else the R-th best run (0 = best)"
     )
+    p.add_argument(
+        "--generation", type=int, metavar="G",
+        help="the best of generation G of the run instead of its final champion",
+    )  # fmt: skip
     p.add_argument("-o", "--out", required=True, metavar="FILE.toml", help="the champion file")
     p.add_argument("--note", default="", help="a line for the file's header")
     p.add_argument("--force", action="store_true", help="overwrite an existing FILE.toml")
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+
+
+def _of_generation(champ) -> str:
+    return "" if champ.generation is None else f" (the best of generation {champ.generation})"
 
 
 def _fmt_period(period) -> str:
@@ -321,7 +329,7 @@ def cmd_champion(args: argparse.Namespace) -> int:
     loaded = _load_or_report(
         "champion",
         lambda: (
-            replay.select(args.dir, args.strategy, args.run, args.rank),
+            replay.select(args.dir, args.strategy, args.run, args.rank, args.generation),
             replay.replay_config(args.dir),
         ),
     )
@@ -334,7 +342,7 @@ def cmd_champion(args: argparse.Namespace) -> int:
     gait = replay.gait_of(cfg, champ, evaluator, int(result["ended"][0]))
     rob = robustness.champion_robustness(cfg, champ, evaluator)
     lines = [
-        f"Champion {champ.key} of {args.dir} (cpg champion); replay with: "
+        f"Champion {champ.key}{_of_generation(champ)} of {args.dir} (cpg champion); replay with: "
         f"cpg replay {out} --out DIR",
         args.note,
         f"gait: {gait['gait_class']}, {gait['duration_s']:.2f} s, {gait['distance_m']:.3f} m, "

@@ -52,12 +52,23 @@ class Champion:
     bias0: np.ndarray
     sensor_weight: np.ndarray | None = None
     coef_gain: float = 0.0
+    generation: int | None = None  # the generation whose best it is, when not the final one
 
 
-def _champion(key: str, arrays: dict) -> Champion:
+def _champion(key: str, arrays: dict, generation: int | None = None) -> Champion:
+    """The run's final champion, or (``generation``) the best of that generation."""
     strategy, _, replicate = key.rpartition("_")
     f = np.asarray(arrays["generation_fitness"], dtype=np.float64)
     chosen = arrays.get("final_generation")  # which generation's best is the champion
+    what = "final"
+    if generation is not None:
+        if not 0 <= generation < len(f) or np.isnan(f[generation]):
+            raise ReplayError(f"--generation {generation}: run {key} has generations 0 to "
+                              f"{int(np.sum(~np.isnan(f))) - 1}")  # fmt: skip
+        rows = {k.replace("generation_", "final_", 1): v[generation : generation + 1]
+                for k, v in arrays.items() if k.startswith("generation_")}  # fmt: skip
+        arrays = {**arrays, **rows}
+        chosen, what = generation, "generation"
     sensor_weight = arrays.get("final_sensor_weight")
     return Champion(
         key=key,
@@ -65,6 +76,7 @@ def _champion(key: str, arrays: dict) -> Champion:
         replicate=int(replicate),
         seed=int(arrays["seed"]),
         fitness=float(np.nanmax(f) if chosen is None else f[int(chosen)]),
+        generation=None if what == "final" else int(chosen),
         weight=np.asarray(arrays["final_weight"]),
         tau=np.asarray(arrays["final_tau"]),
         bias0=np.asarray(arrays["final_bias0"]),
@@ -74,11 +86,16 @@ def _champion(key: str, arrays: dict) -> Champion:
 
 
 def select(
-    run_dir: str | Path, strategy: str | None = None, run: int | None = None, rank: int = 0
+    run_dir: str | Path,
+    strategy: str | None = None,
+    run: int | None = None,
+    rank: int = 0,
+    generation: int | None = None,
 ) -> Champion:
     """The champion of ``strategy`` (default: the best of all strategies) from
-    replicate ``run``, or else the ``rank``-th best run of that strategy (0 = best)."""
-    champs = [_champion(k, a) for k, a in saved.champions(run_dir).items()]
+    replicate ``run``, or else the ``rank``-th best run of that strategy (0 = best); with
+    ``generation``, that generation's best of the run instead of its final champion."""
+    champs = [_champion(k, a, generation) for k, a in saved.champions(run_dir).items()]
     if not champs:
         raise ReplayError(f"{run_dir}: champions.npz holds no champion")
     strategies = sorted({c.strategy for c in champs})
