@@ -178,9 +178,9 @@ def figure(rundir, rows: list[dict]) -> None:
     from runner.see.plotting import plt, save
 
     kinds = [k for k in robustness.KINDS if any(r["perturbation"] == k for r in rows)]
-    fig, axes = plt.subplots(1, len(kinds), figsize=(4.2 * len(kinds), 3.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(kinds), figsize=(4.2 * len(kinds) + 2.0, 3.4), squeeze=False)
     names = sorted({r["champion"] for r in rows})
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colours = [plt.get_cmap("tab20")(i % 20) for i in range(len(names))]
     for ax, kind in zip(axes[0], kinds, strict=True):
         for i, name in enumerate(names):
             for fm in (True, False):
@@ -198,8 +198,10 @@ def figure(rundir, rows: list[dict]) -> None:
         ax.set_ylim(-0.03, 1.03)
         ax.set_ylabel("fraction of replays that walk")
         ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=6, loc="lower left")
-    fig.tight_layout()
+    right = 1.0 - 2.0 / fig.get_figwidth()  # the legend's column
+    fig.legend(*axes[0][0].get_legend_handles_labels(), fontsize=6, loc="center left",
+               bbox_to_anchor=(right, 0.5))  # fmt: skip
+    fig.tight_layout(rect=(0.0, 0.0, right, 1.0))
     save(rundir, fig, "robustness")
 
 

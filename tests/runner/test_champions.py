@@ -11,8 +11,10 @@ are ``runner.measure.robustness``'s (held-out draws, side by side in one batch, 
 gait classed by ``runner.measure.gait``). The IEEE replays run in a subprocess started
 with the session (``tests/warm.py``: Taichi compiles the kernel again without fast math).
 The simple-biped champions share one compiled kernel; the complete biped's is another,
-larger compile, so its checks are marked ``slow``, as is the replay of the champions kept
-for a study that are no walkers (``modulation_step_lunger``).
+larger compile, so its check is marked ``slow``. The champions kept as the inputs of a
+study that are no robust walkers (``*_lunger``; ``fragile = true`` in the [champion]
+table: walkers at one rounding only, evolved under the deterministic evaluation) are not
+tested here: their gait under one rounding is no property of theirs (issue 21).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from runner.config.loader import tomllib
 from runner.evolution.episode import END_LOW, END_TIME
 from runner.measure import robustness
 from runner.see import replay
@@ -41,7 +44,13 @@ def _complete(path: Path) -> bool:
     return 'biped = "complete"' in path.read_text()
 
 
-WALKERS = [p for p in CHAMPIONS if p.stem.endswith("_walker")]
+def _fragile(path: Path) -> bool:
+    """``fragile = true`` in the file's [champion] table: a walker of the deterministic
+    evaluation, kept as a study's input and not held to the floor."""
+    return bool(tomllib.loads(path.read_text())["champion"].get("fragile", False))
+
+
+WALKERS = [p for p in CHAMPIONS if p.stem.endswith("_walker") and not _fragile(p)]
 SIMPLE_WALKERS = [p for p in WALKERS if not _complete(p)]
 
 
@@ -87,25 +96,12 @@ def test_committed_walker_is_robust_under_ieee_arithmetic(path):
     assert walkers >= FLOOR, f"{path.stem}: {walkers} of {TRIALS} IEEE replays walk at {NOISE:g}"
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize(
-    "path",
-    [p for p in CHAMPIONS if not p.stem.endswith("_walker")],
-    ids=[p.stem for p in CHAMPIONS if not p.stem.endswith("_walker")],
-)
-def test_committed_study_champion_keeps_its_gait_class(path):
-    cfg, champ, committed = replay.load_champion_file(path)
-    evaluator = replay.make_evaluator(cfg)
-    _, result = replay.evaluate(cfg, champ, evaluator)
-    gait = replay.gait_of(cfg, champ, evaluator, int(result["ended"][0]))
-    assert gait["gait_class"] == committed["gait_class"], gait
-
-
 def test_there_are_walker_champions_for_flat_slope_and_complete():
+    assert not any(_fragile(p) for p in CHAMPIONS if p.stem.startswith(("fig6", "fig7")))
     kinds = set()
     for p in WALKERS:
-        text = p.read_text()
-        kinds.add("complete" if _complete(p) else "slope" if "slope_deg = 8.6" in text else "flat")
+        physics = replay.load_champion_file(p)[0].physics
+        kinds.add("complete" if _complete(p) else "slope" if physics.slope_deg == 8.6 else "flat")
     assert kinds >= {"flat", "slope", "complete"}
 
 
