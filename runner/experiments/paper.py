@@ -362,8 +362,17 @@ def summarise(cfg, rundir, done, progress) -> dict:
         progress.log(
             f"{r['point'] or cfg.experiment.name} {r['strategy']}: best {_fmt(r['best_mean'])}, "
             f"average {_fmt(r['average_mean'])}, walkers {r['walkers']}/{r['runs']}, "
+            f"robust walkers {_fmt(r['robust_walkers'])}/{r['runs']}, "
             f"hip period {_fmt(r['hip_period_mean'], 1)} it"
         )
+    for res in results:
+        rob = [c["robustness"] for c in res["champions"] if c.get("robustness")]
+        if rob:
+            progress.log(
+                f"{res['label'] or cfg.experiment.name}: held-out replays that walk at node noise "
+                f"{rob[0]['noise_variance']:g}, per champion: "
+                + ", ".join(f"{r['walkers']}/{r['trials']}" for r in rob)
+            )
     evo = cfg.evolution
     return {
         "claim": cfg.analysis.claim,
