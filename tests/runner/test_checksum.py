@@ -18,8 +18,13 @@ from runner import cli
 
 ROOT = Path(__file__).resolve().parents[2]
 COLUMNS = ("strategy", "run", "generation", "best", "mean", "std", "failed")
-# Recorded 2026-12-17 at the piecewise-planar ground's commit (the multi-plane contacts).
-TABLE2_QUICK_SHA256 = "a437e6ed08a3abbab4bd7dd2dfdca20deeb1b7966e00b155460acb70f8aacfe4"
+# Recorded 2026-12-18 with issue 21's kernel (the per-biped mass scale, push and motor
+# factors of a trial's draw): at their defaults they multiply by 1 and add nothing, yet under
+# fast math the compiled arithmetic moves the last bits (relative 1e-9 in the first row).
+# This digest is of the 2-core Xeon of the development machine: the previous one
+# (a437e6ed..., 2026-12-17) was not reproduced there by the unchanged code either
+# (dc427e71...), as fast math rounds by the CPU (bench/RESULTS.md, "Compile").
+TABLE2_QUICK_SHA256 = "8ba7757697a811032fedc58b4392d587058e06925101afec9bfe0a678275baef"
 
 
 def digest(generations_csv: Path) -> str:
