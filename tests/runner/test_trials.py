@@ -243,3 +243,20 @@ def test_a_validated_champion_is_the_best_generation_champion_on_fresh_draws(toy
         champ = replay.select(tmp_path / "run", "adaptive", r.replicate)
         assert champ.fitness == evo.history[i, g, 0]  # the recorded fitness of that champion
     ev.configure(toy_ev[0])
+
+
+def test_a_runs_trials_do_not_depend_on_the_other_runs(toy_ev, tmp_path):
+    """The property a Dask task (one GA run) relies on: a run's draws are its own."""
+    from runner.evolution.evolve import expand_runs
+
+    cfg, ev = toy_ev
+    cfg = _noisy(cfg)
+    both = _evolution(cfg, ev, tmp_path / "both")
+    both.run()
+    second = expand_runs(cfg)[1]
+    alone = Evolution(cfg, RunDir.create(tmp_path / "alone"), Progress(quiet=True),
+                      evaluator=ev, runs=[second])  # fmt: skip
+    alone.run()
+    np.testing.assert_array_equal(alone.history[0], both.history[1])
+    np.testing.assert_array_equal(alone.states[0].genomes, both.states[1].genomes)
+    ev.configure(toy_ev[0])
