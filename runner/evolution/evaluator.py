@@ -75,7 +75,7 @@ class Evaluator:
         self.net = CTRNNFields(self.capacity, self.n_neurons)
         self.ep = EpisodeFields(self.capacity, self.n_neurons)
         self.settings = EpisodeSettings(**EpisodeSettings.values_from_config(cfg, self.model))
-        self._set_physics(p, self.model)
+        self.physics_cfg = p
         self.cfg = cfg  # the config of the last configure (read it, never assign it)
 
     @staticmethod
@@ -90,10 +90,6 @@ class Evaluator:
             physics_api.DEFAULT_SLOP,
             p.cfm,
         )
-
-    def _set_physics(self, p, model) -> None:
-        self.physics_cfg = p
-        self.model = model
 
     def accepts(self, cfg) -> bool:
         """Whether ``configure(cfg)`` can reuse this evaluator's compiled kernels: the
@@ -117,7 +113,7 @@ class Evaluator:
             model = build_biped(p)
             self.model_fields.assign(model)
             self.params.set(*self._sim_values(p))
-            self._set_physics(p, model)
+            self.physics_cfg, self.model = p, model
         self.cfg = cfg
         self.settings.set(**EpisodeSettings.values_from_config(cfg, self.model))
 
@@ -151,14 +147,12 @@ class Evaluator:
             ``segment_distance`` [B, MAX_KNOTS] (``EpisodeFields``).
         """
         n_total = len(weight)
-        if draws is None:
-            draws = self.unperturbed(weight, tau, bias0)
         out = {k: [] for k in ("distance", "ended", "steps", "errno", "segment_distance")}
         for lo in range(0, n_total, self.capacity):
             hi = min(lo + self.capacity, n_total)
             sw = None if sensor_weight is None else sensor_weight[lo:hi]
             gain = None if coef_gain is None else coef_gain[lo:hi]
-            part = draws.rows(slice(lo, hi))
+            part = None if draws is None else draws.rows(slice(lo, hi))
             self.start(weight[lo:hi], tau[lo:hi], bias0[lo:hi], adapt[lo:hi], sw, gain, part)
             t = 0
             while t < self.n_steps:

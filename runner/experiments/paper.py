@@ -205,7 +205,7 @@ def point_row(res: dict) -> list[dict]:
             average_mean=s["average_mean"],
             average_std=s["average_std"],
             walkers=sum(c["walker"] for c in champs),
-            robust_walkers=robust_count(champs),
+            robust_walkers=robustness.robust_count([c.get("robustness") for c in champs]),
             **{
                 f"{k}s": v
                 for k, v in gait.counts([c["gait_class"] for c in champs]).items()
@@ -232,23 +232,6 @@ def _robust_cells(rob: dict | None) -> dict:
     if not rob:
         return {"robust_replays_walking": None, "robust": None}
     return {"robust_replays_walking": rob["walkers"], "robust": rob["robust"]}
-
-
-def _robust_note(cfg) -> str:
-    r = cfg.robustness
-    if r.trials == 0:
-        return "Robustness not measured (robustness.trials = 0)."
-    return (
-        f"A champion is a robust walker when at least {r.robust_walkers} of {r.trials} "
-        f"replays under held-out node noise of variance {r.noise_variance:g} are walkers "
-        "(runner.measure.robustness)."
-    )
-
-
-def robust_count(champs: list[dict]) -> int | None:
-    """Robust walkers among ``champs`` (None when robustness was not measured)."""
-    measured = [c["robustness"] for c in champs if c.get("robustness")]
-    return sum(r["robust"] for r in measured) if measured else None
 
 
 def _fmt(v, digits=3) -> str:
@@ -293,7 +276,7 @@ def write_tables(rundir, cfg, results: list[dict]) -> list[dict]:
         f"{cfg.analysis.lunge_distance:g} m). "
         "Periods in network iterations (one per physics step), frequencies in Hz.",
         "",
-        _robust_note(cfg),
+        robustness.criterion(cfg.robustness),
         "",
         "| point | strategy | best | average | walker / shuffler / lunger / faller | robust "
         "walkers | hip period | hip Hz | knee Hz | champion (fitness, gait, hip period) |",

@@ -24,7 +24,7 @@ from runner import saved
 from runner.cluster import client as cluster
 from runner.config.schema_modulation import coef_label
 from runner.evolution.evolve import HISTORY_COLUMNS, Evolution
-from runner.measure import stats
+from runner.measure import robustness, stats
 from runner.see import figures_evolution
 
 PAPER = {  # Table 2: mean and standard deviation over 50 runs at generation 120
@@ -133,11 +133,8 @@ def write_tables(rundir, evolution: Evolution, summary: dict, test_rows: list[di
             f"| {v['oscillating_first']:.2f} / {v['oscillating_last']:.2f} | {gaits} "
             f"| {'n/a' if v.get('robust_walkers') is None else v['robust_walkers']} |"
         )
-    r = evolution.cfg.robustness
-    if r.trials:
-        lines += ["", f"Robust walkers: champions of which at least {r.robust_walkers} of "
-                      f"{r.trials} replays under held-out node noise of variance "
-                      f"{r.noise_variance:g} walk (runner.measure.robustness)."]  # fmt: skip
+    if evolution.cfg.robustness.trials:
+        lines += ["", robustness.criterion(evolution.cfg.robustness)]
     lines += ["", "Two-sided Mann-Whitney U tests between strategies:", ""]
     lines += ["| a | b | measure | U | p | method |", "|---|---|---|---|---|---|"]
     for t in test_rows:
@@ -176,7 +173,6 @@ def champion_gaits(evolution: Evolution, progress) -> dict[str, list[dict]]:
     """Per strategy, every run's champion replayed and its gait classified
     (``runner.measure.gait``), and its robustness at the test perturbation
     (``runner.measure.robustness``), in run order."""
-    from runner.measure import robustness
     from runner.see import replay
 
     out: dict[str, list[dict]] = {}
@@ -198,9 +194,8 @@ def report(rundir, evolution: Evolution, progress) -> dict:
     summary = summarise(evolution)
     for strategy, gaits in champion_gaits(evolution, progress).items():
         classes = gait.counts([g["gait_class"] for g in gaits])
-        measured = [g["robustness"] for g in gaits if g["robustness"]]
         summary[strategy].update(
-            robust_walkers=sum(r["robust"] for r in measured) if measured else None,
+            robust_walkers=robustness.robust_count([g["robustness"] for g in gaits]),
             walkers=classes["walker"],
             walker_fraction=classes["walker"] / len(gaits),
             gait_classes=classes,

@@ -69,7 +69,7 @@ def replay_gaits(cfg, champ, evaluator, n: int, seed: int) -> list[dict]:
     out = []
     for lo in range(0, n, evaluator.capacity):
         part = draws.rows(slice(lo, min(lo + evaluator.capacity, n)))
-        trajs = replay.frames(cfg, champ, evaluator, part)
+        trajs = replay.frames_under(cfg, champ, evaluator, part)
         ended = evaluator.result()["ended"]
         for traj, e in zip(trajs, ended, strict=True):
             out.append(replay.gait_of(cfg, champ, evaluator, int(e), traj))
@@ -96,6 +96,23 @@ def measure(cfg, champ, evaluator, sizes, n: int, seed: int) -> list[dict]:
         rows.append({"perturbation": kind, "size": float(size), **summary(gaits)})
     evaluator.configure(cfg)
     return rows
+
+
+def robust_count(measured: list[dict | None]) -> int | None:
+    """Robust walkers among champions' ``champion_robustness`` results (None: not measured)."""
+    done = [r for r in measured if r]
+    return sum(r["robust"] for r in done) if done else None
+
+
+def criterion(r) -> str:
+    """One sentence saying what a robust walker is under the ``[robustness]`` table ``r``."""
+    if r.trials == 0:
+        return "Robustness not measured (robustness.trials = 0)."
+    return (
+        f"A champion is a robust walker when at least {r.robust_walkers} of {r.trials} "
+        f"replays under held-out node noise of variance {r.noise_variance:g} are walkers "
+        "(runner.measure.robustness)."
+    )
 
 
 def champion_robustness(cfg, champ, evaluator) -> dict | None:

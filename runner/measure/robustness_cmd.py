@@ -111,9 +111,11 @@ def champions_of(target: Path) -> list[tuple[str, object, object]]:
 
 
 def out_dir(a: argparse.Namespace, target: Path) -> Path:
+    from runner import saved
+
     if a.out:
         return Path(a.out)
-    if target.is_dir() and any(target.rglob("champions.npz")):
+    if target.is_dir() and any(target.rglob(saved.CHAMPIONS)):
         return target / "robustness"
     return Path("runs") / f"robustness-{target.stem}"
 

@@ -245,15 +245,17 @@ def _sigmoid(x: np.ndarray) -> np.ndarray:
     return 1.0 / (1.0 + np.exp(-x))
 
 
-def frames(cfg, champ: Champion, evaluator, draws=None):
+def frames(cfg, champ: Champion, evaluator):
     """The episode as a ``BipedTrajectory``: frame t is the kernel's state after t physics
-    steps (t = 0 .. steps run), read between launches of one step each (O(T)). With
-    ``draws`` (``runner.evolution.trials.Draws``, one row per replay) the champion runs
-    once per row, side by side: a list of trajectories."""
-    args = _args(cfg, champ, evaluator)
-    if draws is None:
-        return batch_frames(cfg, args, evaluator)[0]
+    steps (t = 0 .. steps run), read between launches of one step each (O(T))."""
+    return batch_frames(cfg, _args(cfg, champ, evaluator), evaluator)[0]
+
+
+def frames_under(cfg, champ: Champion, evaluator, draws) -> list:
+    """The champion's episodes under ``draws`` (``runner.evolution.trials.Draws``, one row
+    per replay, at most the evaluator's capacity), side by side: one trajectory each."""
     n = len(draws)
+    args = _args(cfg, champ, evaluator)
     batch = [None if a is None else np.repeat(a, n, axis=0) for a in args]
     return batch_frames(cfg, batch, evaluator, draws)
 
