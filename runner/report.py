@@ -222,8 +222,16 @@ def table2(run: Run) -> list[Finding]:
         p_best = tests.get(("random", "adaptive", "best"), float("nan"))
         if all(holds) and p_best < 0.05:
             verdict, reason = REPRODUCED, "ordering random < center-crossing < adaptive holds"
+        elif all(holds):
+            verdict = PARTLY
+            reason = (
+                "ordering random < center-crossing < adaptive holds for both measures, but "
+                + ("random vs adaptive best is not significant (p >= 0.05)" if p_best >= 0.05
+                   else "no test of random vs adaptive best")
+            )  # fmt: skip
         elif holds[0] or holds[1]:
-            verdict, reason = PARTLY, "the ordering holds for one measure only"
+            measure = "best" if holds[0] else "average"
+            verdict, reason = PARTLY, f"the ordering holds for the {measure} fitness only"
         else:
             verdict, reason = NOT, "the ordering of the strategies differs"
         reason += (

@@ -314,9 +314,12 @@ def test_fig8_period_rule(period, verdict):
     assert _verdict("fig8", [_row()], points=[{"best": best}]) == verdict
 
 
-def _table2(tmp_path, best: dict, p: float, averages=(0.05, 0.1, 0.15)) -> report.Run:
+def _table2(tmp_path, best: dict, p: float, averages=(0.05, 0.1, 0.15), average=None):
+    """A table2 run of these mean bests (``average``: the mean averages, default best / 2),
+    Mann-Whitney p of random vs adaptive best, and Fig. 5 curves of slopes ``averages``."""
+    average = average or {s: b / 2 for s, b in best.items()}
     strategies = {
-        s: {"runs": 5, "best_mean": b, "best_std": 0.5, "average_mean": b / 2,
+        s: {"runs": 5, "best_mean": b, "best_std": 0.5, "average_mean": average[s],
             "average_std": 0.2, "oscillating_first": 1.0 if s == "adaptive" else 0.3}
         for s, b in best.items()
     }  # fmt: skip
@@ -347,6 +350,25 @@ def test_table2_and_fig5_rules(tmp_path, best, p, verdict):
     assert found["Table 2"].verdict == verdict
     assert found["Fig. 5"].verdict == "reproduced"  # adaptive ahead at every quarter
     assert found["All adaptive individuals rhythmic (Sect. 7.1)"].verdict == "reproduced"
+
+
+@pytest.mark.parametrize(
+    "average, p, reason",
+    [
+        (None, 0.01, "ordering random < center-crossing < adaptive holds"),
+        (None, 0.2, "ordering random < center-crossing < adaptive holds for both measures, but "
+                    "random vs adaptive best is not significant (p >= 0.05)"),
+        (None, float("nan"), "ordering random < center-crossing < adaptive holds for both "
+                             "measures, but no test of random vs adaptive best"),
+        ((0.5, 0.4, 0.3), 0.01, "the ordering holds for the best fitness only"),
+    ],
+)  # fmt: skip
+def test_table2_reason_says_what_holds(tmp_path, average, p, reason):
+    best = {"random": 1.0, "center_crossing": 2.0, "adaptive": 3.0}
+    average = average and dict(zip(best, average, strict=True))
+    (found,) = [f for f in report.findings_of(_table2(tmp_path, best, p, average=average))
+                if f.claim == "Table 2"]  # fmt: skip
+    assert found.reason.split(" (Mann-Whitney p")[0] == reason
 
 
 def test_fig5_needs_the_average_curves_ordered_too(tmp_path):
