@@ -16,7 +16,7 @@ import numpy as np
 import taichi as ti
 
 from physics.contacts import contact_candidates
-from physics.dynamics import func_mass_matrix
+from physics.dynamics import func_bias_forces, func_mass_matrix
 from physics.ground import MAX_PLANES, Ground
 from physics.kinematics import F, func_body_twists, func_forward_kinematics
 from physics.model import BUILD_DEFAULTS, BipedModel, quat_to_mat
@@ -311,6 +311,16 @@ def kernel_energy(
 
 
 @ti.kernel
+def kernel_dynamics(model: ti.template(), state: ti.template(), params: ti.template()):
+    """state.mass_matrix and state.qfrc_bias of the current state, by the funcs a step calls."""
+    for i_e in range(state.n_envs):
+        func_forward_kinematics(model, state, i_e)
+        func_body_twists(model, state, i_e)
+        func_mass_matrix(model, state, i_e)
+        func_bias_forces(model, state, i_e, params.gravity[None])
+
+
+@ti.kernel
 def kernel_clear(state: ti.template()):
     """Zero velocities, warm starts, inputs and error codes; the model's masses (scale 1)."""
     for i_e in range(state.n_envs):
@@ -505,6 +515,16 @@ class BipedSim:
         out = np.zeros((self.n_envs, 2))
         kernel_energy(self.model, self.state, self.params, out)
         return out[:, 0], out[:, 1]
+
+    def dynamics(self):
+        """(M (N, n_dofs, n_dofs), C (N, n_dofs)) at the current state, as a step computes
+        them (physics/dynamics.py): the joint-space mass matrix with the hinges' armature,
+        and the bias forces (gravity, Coriolis, centrifugal) less the applied hinge
+        torques; in the velocity coordinates of physics/kinematics.py."""
+        kernel_dynamics(self.model, self.state, self.params)
+        nd = self.model_np.n_dofs
+        mass = self.state.mass_matrix.to_numpy()[:, :nd, :nd]
+        return mass, self.state.qfrc_bias.to_numpy()[:, 0, :nd]
 
     def errno(self) -> np.ndarray:
         """(N,) int32 error codes, 0 ok (see ERROR_NAMES)."""

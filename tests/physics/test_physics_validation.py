@@ -79,7 +79,11 @@ def test_chain_energy_drift():
 
 
 def _momentum(sim):
-    """Total linear momentum and angular momentum about the origin, (N, 3) each."""
+    """Total linear momentum and angular momentum about the origin, (N, 3) each.
+
+    From our own twists and world inertias, so it checks the integrator's conservation,
+    not the inertias: test_physics_vs_mujoco.py checks M and C against MuJoCo's.
+    """
     sim.body_pos()  # refreshes frames and twists
     st, m = sim.state, sim.model_np.body_mass
     w, v = st.twist_w.to_numpy(), st.twist_v.to_numpy()
