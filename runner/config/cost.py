@@ -11,8 +11,10 @@ catch a typo (``evolution.population = 100000000``) before it allocates, not to 
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 from runner.evolution import genome
 from runner.experiments import EVOLUTION_KINDS
@@ -65,8 +67,8 @@ def estimate(cfg) -> Cost | None:
         # genomes, offspring and their decoded networks (float64 and float32 copies)
         ga = max(ga, float(runs) * evo.population * (3 * genes + 2 * (n * n + 2 * n)) * _F64)
         kept = max(kept, float(runs) * evo.generations * (genes + 8) * _F64)
-        capacity = min(evo.batch_bipeds, runs * evo.population)
-        evaluator = max(evaluator, float(capacity) * _per_biped(point))
+        # The evaluator allocates its whole capacity, however few bipeds a run has.
+        evaluator = max(evaluator, float(evo.batch_bipeds) * _per_biped(point))
     memory = {
         "evolution.population": ga,
         "evolution.generations": kept,
@@ -76,15 +78,65 @@ def estimate(cfg) -> Cost | None:
 
 
 def _per_biped(cfg) -> float:
-    """Bytes of one biped's physics, network and episode state (from the field shapes:
-    dense mass matrix and its factors, per-body frames, the contact rows)."""
+    """Bytes of one biped's rows of the evaluator's containers (``physics.api.StateFields``,
+    ``ctrnn.CTRNNFields``, ``runner.evolution.episode.EpisodeFields``), from the fields
+    their constructors declare: they are built for 1 and 2 bipeds with Taichi's field
+    constructors replaced by ``_FieldBytes``, so nothing is allocated and no Taichi
+    runtime is needed."""
+    from unittest import mock
+
+    import taichi as ti
+
+    from ctrnn.fields import CTRNNFields
+    from physics import api as physics_api
+    from physics.contacts import contact_candidates
+    from runner.evolution.episode import EpisodeFields
     from runner.evolution.evaluator import build_biped
 
     model = build_biped(cfg.physics)
-    n_dof, n_joints = model.n_dofs, model.n_joints
-    return _F64 * (
-        4 * n_dof * n_dof + 60 * model.n_bodies + 40 * cfg.physics.max_contacts + 2 * n_joints**2
+    counts = SimpleNamespace(  # what StateFields reads of a ModelFields
+        n_bodies=model.n_bodies,
+        n_joints=model.n_joints,
+        n_dofs=model.n_dofs,
+        n_cand=len(contact_candidates(model)[0]),
     )
+    sizes = []
+    for n_envs in (1, 2):
+        rec = _FieldBytes()
+        with (
+            mock.patch.object(ti, "field", rec.scalar),
+            mock.patch.object(ti.Vector, "field", rec.vector),
+            mock.patch.object(ti.Matrix, "field", rec.matrix),
+        ):
+            physics_api.StateFields(counts, n_envs, cfg.physics.max_contacts)
+            CTRNNFields(n_envs, model.n_joints)
+            EpisodeFields(n_envs, model.n_joints)
+        sizes.append(rec.bytes)
+    return float(sizes[1] - sizes[0])
+
+
+class _FieldBytes:
+    """Stands in for ``ti.field``, ``ti.Vector.field`` and ``ti.Matrix.field`` while
+    containers are built: adds up the bytes of the fields declared, allocates nothing."""
+
+    def __init__(self):
+        self.bytes = 0
+
+    def _add(self, entries: int, dtype, shape) -> None:
+        import taichi as ti
+
+        size = {ti.f64: 8, ti.i64: 8, ti.u64: 8, ti.f32: 4, ti.i32: 4, ti.u32: 4}[dtype]
+        shape = (shape,) if isinstance(shape, int) else tuple(shape or ())
+        self.bytes += entries * math.prod(shape) * size
+
+    def scalar(self, dtype, shape=None, **_):
+        self._add(1, dtype, shape)
+
+    def vector(self, n, dtype, shape=None, **_):
+        self._add(n, dtype, shape)
+
+    def matrix(self, n, m, dtype, shape=None, **_):
+        self._add(n * m, dtype, shape)
 
 
 def machine_memory() -> float | None:
