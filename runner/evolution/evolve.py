@@ -143,12 +143,30 @@ def speed_tracking(result: dict, cfg) -> np.ndarray:
     return (commanded[None, :] - np.abs(walked - commanded[None, :])).sum(axis=1)
 
 
-def oscillating(cfg, strategy: str, weight, tau, bias0, n_steps: int) -> np.ndarray:
-    """[B] bool: some neuron's output changes by more than ``census.activity_threshold``
-    (summed |delta o|) over the last ``OSCILLATION_WINDOW`` steps of the episode's network
-    run (the network gets no input from the body, so this is its episode behaviour)."""
+def network_steps(cfg) -> int:
+    """Network steps of an episode: the warm-up, then ``ctrnn.net_steps`` per physics step."""
+    from runner.config.schema import steps
+
+    c, f = cfg.ctrnn, cfg.fitness
+    return f.warmup_steps + steps(f.episode, cfg.physics.dt) * c.net_steps
+
+
+def oscillating(cfg, strategy: str, weight, tau, bias0) -> np.ndarray:
+    """[B] bool: the network alone is rhythmic. Some neuron's output changes by more than
+    ``census.activity_threshold`` (summed |delta o|) over the last ``OSCILLATION_WINDOW``
+    of the episode's network steps (``network_steps``), run without the body.
+
+    This is the paper's "all the individuals of the genetic population presented rhythmic
+    behavior" (Sect. 7.1; Table 2's oscillating column): a property of the network, so it
+    is measured without what the episode adds from outside it: no node noise (under
+    variance 1e-4 a network at rest moves its outputs by ~0.9 over the window, 17 times
+    the threshold, so every network would pass), no sensor input, and coef at its first
+    value (a coef schedule is an external control, Sect. 7.2; a number, as in every
+    Table 2 file, is the episode's coef throughout).
+    """
     spec = genome.get_strategy(strategy)
     settings = networks.settings_for(cfg, spec.ctrnn_variant)
+    n_steps = network_steps(cfg)
     window = min(OSCILLATION_WINDOW, n_steps)
     record = ctrnn.Record(window=0, summary_window=window)
     params = ctrnn.Params(weight, tau, bias0)
@@ -314,12 +332,11 @@ class Evolution:
             (weight, tau, bias0, adapt, sensor_weight, coef_gain), draws, k
         )
         eval_s = time.monotonic() - t0
-        n_net_steps = cfg.fitness.warmup_steps + self.evaluator.n_steps
         told = []
         for i, r in enumerate(self.runs):
             sl, slk = slice(i * pop, (i + 1) * pop), slice(i * pop * k, (i + 1) * pop * k)
             f, ended = fitness[sl], result["ended"][slk]
-            osc = oscillating(cfg, r.strategy, *(d[sl] for d in (weight, tau, bias0)), n_net_steps)
+            osc = oscillating(cfg, r.strategy, *(d[sl] for d in (weight, tau, bias0)))
             order = ga.rank(f)
             self.history[i, g] = (
                 f[order[0]],

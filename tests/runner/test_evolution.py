@@ -32,6 +32,8 @@ from runner.evolution.evolve import (
     CheckpointMismatch,
     Evolution,
     expand_runs,
+    network_steps,
+    oscillating,
     score,
 )
 from runner.experiments import table2
@@ -152,6 +154,23 @@ def _evolve(cfg, ev, path) -> Evolution:
     evo = Evolution(cfg, RunDir.create(path), Progress(quiet=True), evaluator=ev)
     evo.run()
     return evo
+
+
+def test_the_oscillation_check_is_the_network_alone_over_the_episodes_network_steps():
+    """Table 2's oscillating column (Sect. 7.1) runs the network for the episode's network
+    steps, ``ctrnn.net_steps`` per physics step, without the episode's node noise. Neuron
+    0, driven towards saturation by neuron 1 with time constant 50, still moves at the end
+    of 900 network steps (net_steps = 1) and has settled by the end of 1700 (net_steps =
+    2); a network at rest stays at rest, though the profile's noise would move it."""
+    cfg = load_config(ROOT / "experiments" / "walker_quick.toml", ["ctrnn.net_steps=2"])
+    assert cfg.ctrnn.noise_variance == 1e-4  # the robust profile's node noise
+    n = cfg.ctrnn.n_neurons
+    weight, tau, bias = np.zeros((2, n, n)), np.ones((2, n)), np.zeros((2, n))
+    weight[0, 0, 1], tau[0, 0], bias[0, :2] = 16.0, 50.0, (-8.0, 16.0)  # 0: the transient
+    once = dataclasses.replace(cfg, ctrnn=dataclasses.replace(cfg.ctrnn, net_steps=1))
+    assert (network_steps(once), network_steps(cfg)) == (900, 1700)
+    assert list(oscillating(once, "random", weight, tau, bias)) == [True, False]
+    assert list(oscillating(cfg, "random", weight, tau, bias)) == [False, False]
 
 
 def test_toy_evolution_outputs_and_elitism(toy, tmp_path):
