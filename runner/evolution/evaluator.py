@@ -29,7 +29,19 @@ from runner.evolution.episode import (
 def genome_ids(weight, tau, bias0) -> np.ndarray:
     """A noise key per network from its parameters (CRC-32 of their float32 bytes): the
     node noise of a network depends on the network, not on its batch or slot, so a replay
-    or a re-evaluated elite sees the same noise. ``[B, ...] -> [B]`` uint32."""
+    sees the same noise. ``[B, ...] -> [B]`` uint32.
+
+    Only episodes without draws use it (``Evaluator.unperturbed``: a champion's replay,
+    ``cpg champion``, a recording); the evolution's evaluations, the validation and the
+    robustness replays carry draws whose key comes from ``runner.evolution.trials``. Two
+    distinct networks share a noise stream when their keys are equal: for n networks,
+    about n (n - 1) / 2**33 pairs (2.6e-6 for a study's 150 champions, 1.2 at 10**5
+    networks). A wider key would not lower that: ``ctrnn.kernels.func_noise_key`` folds
+    (seed, key, step) into one 32-bit hash state, so two 64-bit keys collide there with the
+    same 2**-32; only a 64-bit hash state would, and it would change every noise stream
+    (Fig. 2, the trials, the held-out replays). A shared stream gives each network a
+    correct draw of the noise; only a comparison that assumes the two independent sees
+    it."""
     rows = [
         np.ascontiguousarray(np.concatenate([np.ravel(w), np.ravel(t), np.ravel(b)]), np.float32)
         for w, t, b in zip(weight, tau, bias0, strict=True)
