@@ -336,18 +336,25 @@ def cycle_steps(n_frames: int, period: float, count: int, first: int = 100) -> l
     return figures_evolution.snapshot_steps(n_frames, count=count)
 
 
+def summary_line(name: str, r: dict) -> str:
+    """The log line of a ``tables/points.csv`` row. Its best is Table 2's "best" column,
+    the mean over the runs of each run's best fitness, so it says so and gives the
+    champion's own fitness (results.json's best) beside it."""
+    return (
+        f"{name} {r['strategy']}: mean of the runs' best {_fmt(r['best_mean'])} m, champion "
+        f"{_fmt(r['champion_fitness'])} m, average {_fmt(r['average_mean'])} m, walkers "
+        f"{r['walkers']}/{r['runs']}, robust walkers {_fmt(r['robust_walkers'])}/{r['runs']}, "
+        f"hip period {_fmt(r['hip_period_mean'], 1)} it"
+    )
+
+
 def summarise(cfg, rundir, done, progress) -> dict:
     results = [res for _, res in done]
     with progress.phase("tables and figures"):
         rows = write_tables(rundir, cfg, results)
         draw(rundir, cfg, results, progress)
     for r in rows:
-        progress.log(
-            f"{r['point'] or cfg.experiment.name} {r['strategy']}: best {_fmt(r['best_mean'])}, "
-            f"average {_fmt(r['average_mean'])}, walkers {r['walkers']}/{r['runs']}, "
-            f"robust walkers {_fmt(r['robust_walkers'])}/{r['runs']}, "
-            f"hip period {_fmt(r['hip_period_mean'], 1)} it"
-        )
+        progress.log(summary_line(r["point"] or cfg.experiment.name, r))
     for res in results:
         rob = [c["robustness"] for c in res["champions"] if c.get("robustness")]
         if rob:

@@ -19,6 +19,7 @@ import pytest
 
 from runner import cli, report
 from runner.config.schema import load_config, sweep_points
+from runner.experiments import paper
 
 ROOT = Path(__file__).resolve().parents[2]
 FILES = {
@@ -230,6 +231,18 @@ def _row(**kw) -> dict:
     row.update(champion_fitness=2.0, champion_ended="time", champion_hip_period=76.0)
     row.update(kw)
     return row
+
+
+def test_the_log_line_names_its_best_the_mean_of_the_runs_best():
+    """``cpg run``'s summary line of a point (near the end of ./run's output) gives Table
+    2's "best", the mean of the runs' best, under that name, and the champion's fitness
+    beside it, so that it is not read as the champion's (results.json's best)."""
+    row = _row(strategy="adaptive", best_mean=7.47, champion_fitness=8.445, runs=3)
+    row.update(walkers=3, robust_walkers=None, hip_period_mean=43.62)
+    assert paper.summary_line("walker_quick", row) == (
+        "walker_quick adaptive: mean of the runs' best 7.470 m, champion 8.445 m, average "
+        "0.500 m, walkers 3/3, robust walkers n/a/3, hip period 43.6 it"
+    )
 
 
 def _verdict(claim: str, rows: list[dict], **extra) -> str:
