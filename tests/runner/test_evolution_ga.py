@@ -1,7 +1,5 @@
-"""GA, genomes and the Mann-Whitney test (Sect. 6, 7.1): host-side NumPy only, no Taichi."""
-
-import itertools
-import math
+"""GA and genomes (Sect. 6, 7.1): host-side NumPy only, no Taichi (the Mann-Whitney test:
+test_stats.py)."""
 
 import numpy as np
 import pytest
@@ -10,7 +8,6 @@ import ctrnn
 from runner.config.loader import ConfigError
 from runner.config.schema import load_config
 from runner.evolution import ga, genome
-from runner.measure import stats
 
 _WR, _BR, _TAU = 16.0, 16.0, (0.5, 5.0)
 
@@ -130,47 +127,6 @@ def test_state_roundtrip_through_npz_continues_identically(tmp_path):
     np.testing.assert_array_equal(a.genomes, b.genomes)
     assert a.rng_state == b.rng_state
     assert not np.array_equal(ga.tell(a, f, p).genomes, a.genomes)
-
-
-def _brute_force_p(x, y):
-    """Two-sided exact p by enumerating every split of the pooled sample."""
-    pooled = np.concatenate([x, y])
-    u_obs = stats.mann_whitney_u(x, y, method="normal")["u"]
-    us = []
-    for idx in itertools.combinations(range(len(pooled)), len(x)):
-        mask = np.zeros(len(pooled), bool)
-        mask[list(idx)] = True
-        us.append(stats.mann_whitney_u(pooled[mask], pooled[~mask], method="normal")["u"])
-    us = np.array(us)
-    return min(1.0, 2 * min((us <= u_obs).mean(), (us >= u_obs).mean()))
-
-
-def test_mann_whitney_exact_matches_enumeration():
-    rng = np.random.default_rng(4)
-    for _ in range(3):
-        x, y = rng.normal(0, 1, 5), rng.normal(0.8, 1, 6)
-        res = stats.mann_whitney_u(x, y)
-        assert res["method"] == "exact"
-        assert math.isclose(res["p"], _brute_force_p(x, y), rel_tol=1e-12)
-    assert stats.mann_whitney_u([1, 2, 3], [4, 5, 6])["p"] == pytest.approx(0.1)
-
-
-def test_mann_whitney_normal_with_ties():
-    x = [1.0, 2.0, 2.0, 3.0, 4.0, 4.0, 4.0] * 4
-    y = [2.0, 3.0, 3.0, 5.0, 6.0, 6.0, 7.0] * 4
-    res = stats.mann_whitney_u(x, y)
-    assert res["method"] == "normal"
-    other = stats.mann_whitney_u(y, x)
-    assert res["u"] + other["u"] == 28 * 28
-    assert res["p"] == pytest.approx(other["p"])
-    # U by counting pairs (x > y, ties 1/2); sigma^2 = n_x n_y / 12 (n + 1 - sum(t^3 - t) /
-    # (n (n - 1))) with tie groups t = 4, 12, 12, 12, 4, 8, 4 (hand-computed: 60.0024).
-    xa, ya = np.array(x)[:, None], np.array(y)[None, :]
-    assert res["u"] == (xa > ya).sum() + 0.5 * (xa == ya).sum() == 192.0
-    assert res["p"] == pytest.approx(
-        math.erfc((392 - 192 - 0.5) / 60.0024 / math.sqrt(2)), rel=1e-5
-    )
-    assert stats.mann_whitney_u([1.0, 1.0], [1.0, 1.0])["p"] == 1.0
 
 
 def test_n_neurons_must_follow_the_biped(tmp_path):
