@@ -1,4 +1,5 @@
-"""Progress reporting for experiments (dependency-free).
+"""Progress reporting for experiments: ``rich.progress`` on a terminal, plain lines elsewhere,
+and the timings that go into manifest.json.
 
     with progress.task("search", total=2000) as t:
         for ...:
@@ -7,22 +8,25 @@
         ...
     progress.log("found network 17")
 
-On a terminal a task is one live line (``search 120/2000 6% 40.1/s ETA 47s
-best=3.2``) redrawn at most 10 times a second; otherwise (a log file, CI)
-plain lines at the start, at most every ``interval`` seconds, and at the end.
-``quiet`` silences everything but ``error``. Every task and phase is timed;
-``timings`` feeds the manifest.
+On a terminal every open task and phase is a row of a live ``rich.progress`` display (name,
+bar, count, percent, elapsed, remaining, fields); a closed one leaves its final line above
+it, and the display goes when nothing is open. Elsewhere (a log file, a pipe, CI) plain
+text without control characters: a line when a task starts, at most one every ``interval``
+seconds while it runs, and one when it or a phase ends. ``quiet`` silences everything but
+``error``. Every task and phase is timed: ``timings`` (seconds per name, a repeated name
+added up) is what the manifest keeps.
 """
 
 from __future__ import annotations
 
-import shutil
 import sys
 import time
 from collections.abc import Callable
 from typing import Any, TextIO
 
-_REDRAW_S = 0.1
+from rich import progress as rich_progress
+from rich.console import Console
+from rich.text import Text
 
 
 def format_duration(seconds: float) -> str:
@@ -43,16 +47,36 @@ def _format_field(value: Any) -> str:
     return str(value)
 
 
+class _CountColumn(rich_progress.MofNCompleteColumn):
+    """``done/total`` of a counted task; nothing for a phase."""
+
+    def render(self, task: rich_progress.Task) -> Text:
+        return super().render(task) if task.fields["counted"] else Text("")
+
+
+def _columns() -> tuple[rich_progress.ProgressColumn, ...]:
+    return (
+        rich_progress.TextColumn("{task.description}", markup=False),
+        rich_progress.BarColumn(),
+        _CountColumn(),
+        rich_progress.TaskProgressColumn(),
+        rich_progress.TimeElapsedColumn(),
+        rich_progress.TimeRemainingColumn(),
+        rich_progress.TextColumn("{task.fields[info]}", markup=False),
+    )
+
+
 class Progress:
     """Reporter handed to experiments.
 
     Args:
         stream: where progress goes (default ``sys.stdout``).
         quiet: print nothing but errors.
-        tty: force live-line mode on/off (default: ``stream.isatty()``).
+        tty: force the live display on/off (default: ``stream.isatty()``).
         interval: seconds between plain progress lines when not on a terminal.
         clock: monotonic time source in seconds (tests inject a fake one).
-        err_stream: where ``error`` goes (default ``sys.stderr``).
+        err_stream: where ``error`` goes (default ``sys.stderr``; while the live display is
+            up, rich shows what goes to ``sys.stderr`` above it).
     """
 
     def __init__(
@@ -64,17 +88,25 @@ class Progress:
         clock: Callable[[], float] = time.monotonic,
         err_stream: TextIO | None = None,
     ):
-        self.stream = stream if stream is not None else sys.stdout
-        self.err_stream = err_stream
-        self.quiet = quiet
         if tty is None:
-            isatty = getattr(self.stream, "isatty", None)
+            isatty = getattr(stream if stream is not None else sys.stdout, "isatty", None)
             tty = bool(isatty and isatty())
         self.tty = tty
+        self.quiet = quiet
         self.interval = interval
         self.clock = clock
+        self.err_stream = err_stream
         self.timings: dict[str, float] = {}
-        self._live: Task | None = None
+        # Text as given: no markup ("[1, 2]"), no highlighting, no wrapping in a log file.
+        self.console = Console(
+            file=stream,
+            force_terminal=tty,
+            markup=False,
+            emoji=False,
+            highlight=False,
+            soft_wrap=True,
+        )
+        self._bars: rich_progress.Progress | None = None  # the live display, while up
 
     def task(self, name: str, total: int | None = None) -> Task:
         """Start a counted task (use as a context manager, or call ``close``)."""
@@ -87,24 +119,36 @@ class Progress:
     def log(self, message: str) -> None:
         """A plain line (suppressed when quiet)."""
         if not self.quiet:
-            self._clear_live()
-            self._write(message + "\n")
+            self.console.print(message)
 
     def error(self, message: str) -> None:
         """An error line, always shown (on stderr)."""
-        self._clear_live()
         stream = self.err_stream if self.err_stream is not None else sys.stderr
         stream.write(message + "\n")
         stream.flush()
 
-    def _write(self, text: str) -> None:
-        self.stream.write(text)
-        self.stream.flush()
+    def _open_bars(self) -> rich_progress.Progress:
+        if self._bars is None:
+            self._bars = rich_progress.Progress(
+                *_columns(),
+                console=self.console,
+                get_time=self.clock,
+                transient=True,  # closed tasks leave their own final line instead
+                refresh_per_second=4,
+            )
+            self._bars.start()
+        return self._bars
 
-    def _clear_live(self) -> None:
-        if self._live is not None and self.tty and not self.quiet:
-            self._write("\r\x1b[K")
-            self._live._drawn = False
+    def _close_bar(self, task_id: rich_progress.TaskID) -> None:
+        bars = self._bars
+        if bars is None:
+            return
+        bars.remove_task(task_id)
+        if bars.task_ids:
+            bars.refresh()  # the line printed next is drawn above the rows as they are now
+        else:
+            bars.stop()
+            self._bars = None
 
     def _record(self, name: str, seconds: float) -> None:
         # Repeated names (a phase per run) add up.
@@ -128,16 +172,17 @@ class Task:
         self.closed = False
         self._start = progress.clock()
         self._last_print = self._start
-        self._last_draw = -float("inf")
-        self._drawn = False
+        self._bar: rich_progress.TaskID | None = None
         p = progress
-        if not p.quiet:
-            if p.tty:
-                p._live = self
-                self._draw(force=True)
-            else:
-                what = f" ({total} to do)" if counted and total is not None else ""
-                p._write(f"{name}: started{what}\n")
+        if p.quiet:
+            return
+        if p.tty:
+            self._bar = p._open_bars().add_task(
+                name, total=total if counted else None, counted=counted, info=""
+            )
+        else:
+            what = f" ({total} to do)" if counted and total is not None else ""
+            p.console.print(f"{name}: started{what}")
 
     def __enter__(self) -> Task:
         return self
@@ -163,15 +208,19 @@ class Task:
         p = self.progress
         if p.quiet or self.closed:
             return
+        if self._bar is not None and p._bars is not None:
+            p._bars.update(self._bar, completed=self.done, info=self._fields_text())
+            return
         now = p.clock()
-        if p.tty:
-            self._draw()
-        elif now - self._last_print >= p.interval and not self._finished:
+        if now - self._last_print >= p.interval and not self._finished:
             self._last_print = now
-            p._write(self.line() + "\n")
+            p.console.print(self.line())
+
+    def _fields_text(self) -> str:
+        return " ".join(f"{k}={_format_field(v)}" for k, v in self.fields.items())
 
     def line(self, final: bool = False) -> str:
-        """The status text: name, counts, percent, rate, ETA, fields."""
+        """The plain status text: name, counts, percent, rate, ETA, fields."""
         elapsed = max(self.elapsed, 1e-9)
         parts = [self.name]
         if self.counted:
@@ -189,19 +238,9 @@ class Task:
                 parts.append(format_duration(elapsed))
         else:
             parts.append(f"done in {format_duration(elapsed)}" if final else "...")
-        parts.extend(f"{k}={_format_field(v)}" for k, v in self.fields.items())
+        if self.fields:
+            parts.append(self._fields_text())
         return " ".join(parts)
-
-    def _draw(self, force: bool = False) -> None:
-        p = self.progress
-        now = p.clock()
-        if not force and now - self._last_draw < _REDRAW_S:
-            return
-        self._last_draw = now
-        # A wrapped line could not be redrawn in place: cut it to the width.
-        width = shutil.get_terminal_size((100, 24)).columns - 1
-        p._write("\r\x1b[K" + self.line()[:width])
-        self._drawn = True
 
     def close(self, failed: bool = False) -> None:
         """Finish the task: record its time and print the final line."""
@@ -210,12 +249,8 @@ class Task:
         self.closed = True
         p = self.progress
         p._record(self.name, self.elapsed)
-        if p._live is self:
-            p._live = None
         if p.quiet:
             return
-        line = self.line(final=True) + (" (failed)" if failed else "")
-        if p.tty:
-            p._write("\r\x1b[K" + line + "\n")
-        else:
-            p._write(line + "\n")
+        if self._bar is not None:
+            p._close_bar(self._bar)
+        p.console.print(self.line(final=True) + (" (failed)" if failed else ""))

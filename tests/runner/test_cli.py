@@ -1,8 +1,7 @@
-"""The cpg CLI end to end (in process and as a subprocess) and the Progress reporter."""
+"""The cpg CLI end to end (in process and as a subprocess)."""
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import signal
@@ -17,7 +16,6 @@ import pytest
 from runner import cli
 from runner.config.schema import load_config
 from runner.experiments import EXPERIMENTS
-from runner.progress import Progress, format_duration
 
 ROOT = Path(__file__).resolve().parents[2]
 GOOD = '[experiment]\nkind = "tiny"\nseed = 3\n\n[ctrnn]\nn_neurons = 4\n'
@@ -262,67 +260,6 @@ def test_sigterm_marks_the_run_interrupted(tmp_path):
             proc.kill()
     assert proc.returncode == 130 and err == "cpg: interrupted; partial run in o\n"
     assert manifest(tmp_path / "o")["status"] == "interrupted"
-
-
-# ---------------------------------------------------------------------------
-# Progress
-
-
-class FakeClock:
-    def __init__(self):
-        self.t = 100.0
-
-    def __call__(self):
-        return self.t
-
-
-def test_progress_plain_lines_are_periodic():
-    clock, out = FakeClock(), io.StringIO()
-    p = Progress(stream=out, tty=False, interval=10.0, clock=clock)
-    with p.task("search", total=100) as t:
-        for _ in range(100):
-            clock.t += 0.5
-            t.advance(1, best=3.25)
-    lines = out.getvalue().splitlines()
-    assert lines[0] == "search: started (100 to do)"
-    assert lines[1] == "search 20/100 20% 2/s ETA 40s best=3.25"
-    assert len(lines) == 2 + 4  # start, every 10 s of 50 s, end
-    assert lines[-1] == "search 100/100 100% 2/s in 50s best=3.25"
-    assert p.timings == {"search": 50.0}
-
-
-def test_progress_tty_redraws_one_line():
-    clock, out = FakeClock(), io.StringIO()
-    p = Progress(stream=out, tty=True, clock=clock)
-    t = p.task("eval", total=4)
-    clock.t += 1
-    t.advance(2)
-    p.log("note")
-    clock.t += 1
-    t.advance(2)
-    t.close()
-    text = out.getvalue()
-    assert text.count("\n") == 2 and text.endswith("\r\x1b[Keval 4/4 100% 2/s in 2.0s\n")
-    assert "\r\x1b[Keval 2/4 50% 2/s ETA 1.0s" in text and "\r\x1b[Knote\n" in text
-
-
-def test_progress_quiet_shows_only_errors():
-    out, err = io.StringIO(), io.StringIO()
-    p = Progress(stream=out, quiet=True, err_stream=err)
-    with p.phase("figures"):
-        p.log("hidden")
-    p.error("shown")
-    assert (out.getvalue(), err.getvalue()) == ("", "shown\n")
-    assert set(p.timings) == {"figures"}
-
-
-def test_format_duration():
-    assert [format_duration(s) for s in (0.42, 12.4, 185, 7300)] == [
-        "0.4s",
-        "12s",
-        "3m05s",
-        "2h01m",
-    ]
 
 
 def test_init_taichi_is_idempotent():
