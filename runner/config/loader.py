@@ -30,10 +30,9 @@ expected; ``_Walker.convert_sweep`` checks each element, ``_resolve_sweep`` reco
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import difflib
-import json
-import math
 import re
 import sys
 import types
@@ -41,6 +40,8 @@ import typing
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any, Literal
+
+import tomli_w
 
 from runner.config import sweep as config_sweep
 from runner.config.toml_locate import Locator, Source
@@ -117,24 +118,27 @@ def field_meta(f: dataclasses.Field) -> Meta:
 # Describing values in messages.
 
 
+_BARE_KEY_RE = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _toml_key(key: str) -> str:
+    return key if _BARE_KEY_RE.match(key) else _toml_value(key)
+
+
 def _toml_value(v: Any) -> str:
-    """A value written as TOML (also used in messages)."""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
+    """A value written as TOML on one line (in dumped files and in messages).
+
+    tomli_w writes every scalar (strings escaped as TOML requires, U+007F included;
+    inf, nan); arrays and tables stay inline on one line here, because tomli_w puts every
+    array item on a line of its own.
+    """
+    if isinstance(v, (bool, int, float, str)):
+        return tomli_w.dumps({"v": v})[len("v = ") : -1]
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
-        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
+        items = (f"{_toml_key(str(k))} = {_toml_value(x)}" for k, x in v.items())
+        return "{" + ", ".join(items) + "}"
     if dataclasses.is_dataclass(v):
         return _toml_value({f.name: getattr(v, f.name) for f in dataclasses.fields(v)})
     return str(v)
@@ -368,8 +372,6 @@ def _is_table(tp: Any) -> bool:
 # ---------------------------------------------------------------------------
 # Overrides (--set key.path=value).
 
-_INDEX_RE = re.compile(r"^([A-Za-z0-9_-]+)((?:\[\d+\])*)$")
-
 
 def parse_override(text: str) -> tuple[list[str | int], str, Any]:
     """Parse ``key.path=value`` into (path parts, dotted path, value).
@@ -381,13 +383,10 @@ def parse_override(text: str) -> tuple[list[str | int], str, Any]:
     key = key.strip()
     if not sep or not key:
         raise ValueError(f"--set: {text!r}: expected key.path=value")
-    parts: list[str | int] = []
-    for piece in key.split("."):
-        m = _INDEX_RE.match(piece.strip())
-        if not m:
-            raise ValueError(f"--set: {key}: not a dotted key path (a.b.c or a.b[0].c)")
-        parts.append(m.group(1))
-        parts.extend(int(i) for i in re.findall(r"\d+", m.group(2)))
+    try:
+        parts = config_sweep.path_parts(key)
+    except ValueError as e:
+        raise ValueError(f"--set: {key}: {e}") from None
     raw = raw.strip()
     try:
         parsed = tomllib.loads("v = " + raw)
@@ -414,7 +413,7 @@ def apply_overrides(raw: dict, overrides: Sequence[str]) -> tuple[dict, list[str
 
     Returns (new raw dict, dotted paths overridden, error lines).
     """
-    raw = _deepcopy(raw)
+    raw = copy.deepcopy(raw)
     paths: list[str] = []
     errors: list[str] = []
     for text in overrides:
@@ -423,7 +422,7 @@ def apply_overrides(raw: dict, overrides: Sequence[str]) -> tuple[dict, list[str
         except ValueError as e:
             errors.append(str(e))
             continue
-        trial = _deepcopy(raw)  # a failed override leaves no half-made tables behind
+        trial = copy.deepcopy(raw)  # a failed override leaves no half-made tables behind
         error = _set_path(trial, parts, dotted, value)
         if error:
             errors.append(error)
@@ -454,14 +453,6 @@ def _set_path(raw: dict, parts: list[str | int], dotted: str, value: Any) -> str
         return f"--set: {_dotted(parts[:-1])}: cannot set a key inside {_describe(node)}"
     node[last] = value
     return None
-
-
-def _deepcopy(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {k: _deepcopy(x) for k, x in v.items()}
-    if isinstance(v, list):
-        return [_deepcopy(x) for x in v]
-    return v
 
 
 # ---------------------------------------------------------------------------
@@ -515,7 +506,7 @@ def _resolve_sweep(cls: type, obj: Any, raw: dict, walker: _Walker) -> Any:
         return point.errors
 
     object.__setattr__(obj, "sweep", tuple(walker.sweep.items()))
-    for key, message in config_sweep.check(obj, _deepcopy(raw), point_errors):
+    for key, message in config_sweep.check(obj, copy.deepcopy(raw), point_errors):
         walker.error(key, message)
     return obj
 

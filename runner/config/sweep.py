@@ -60,12 +60,14 @@ def takes_sweeps(cls: type) -> bool:
 
 
 def path_parts(dotted: str) -> list[str | int]:
-    """``a.b[0].c`` -> ``["a", "b", 0, "c"]``."""
+    """``a.b[0].c`` -> ``["a", "b", 0, "c"]``: the key paths of sweeps and of ``--set``
+    (``runner.config.loader.parse_override``). Spaces around a piece are ignored; raises
+    ValueError for anything else."""
     parts: list[str | int] = []
     for piece in dotted.split("."):
-        m = _PIECE_RE.match(piece)
+        m = _PIECE_RE.match(piece.strip())
         if not m:
-            raise ValueError(f"not a dotted key path: {dotted!r}")
+            raise ValueError("not a dotted key path (a.b.c or a.b[0].c)")
         parts.append(m.group(1))
         parts.extend(int(i) for i in re.findall(r"\d+", m.group(2)))
     return parts

@@ -5,12 +5,14 @@ from __future__ import annotations
 import dataclasses
 import textwrap
 import typing
+from pathlib import Path
 
 import pytest
 
 from runner.config import loader as cfgmod
+from runner.config import sweep as config_sweep
 from runner.config.loader import ConfigError, meta
-from runner.config.schema import CTRNN, Config, Experiment, dump_config, load_config
+from runner.config.schema import CTRNN, Config, Experiment, drop_retired, dump_config, load_config
 from runner.experiments import EXPERIMENTS
 from tests.runner.config_files import errors
 
@@ -255,6 +257,20 @@ def test_parse_override_values():
     assert cfgmod.parse_override("a[2].b=true")[0] == ["a", 2, "b"]
 
 
+def test_set_and_sweeps_parse_key_paths_alike():
+    # One parser (runner.config.sweep.path_parts) for --set keys and swept keys.
+    for key, parts in (("a. b[1][2] .c", ["a", "b", 1, 2, "c"]), ("x-y_z", ["x-y_z"])):
+        assert config_sweep.path_parts(key) == parts
+        assert cfgmod.parse_override(f"{key}=1")[0] == parts
+    for key in ("a..b", "a.b[x]", "a.b[1]c", "[0]"):
+        with pytest.raises(ValueError) as e:
+            config_sweep.path_parts(key)
+        assert str(e.value) == "not a dotted key path (a.b.c or a.b[0].c)"
+        with pytest.raises(ValueError) as e:
+            cfgmod.parse_override(f"{key}=1")
+        assert str(e.value) == f"--set: {key}: not a dotted key path (a.b.c or a.b[0].c)"
+
+
 def test_dump_load_round_trip(write, tmp_path):
     path = write(
         HEAD
@@ -269,6 +285,45 @@ def test_dump_load_round_trip(write, tmp_path):
     assert again == cfg and again.experiment.resolved
     assert dump_config(again) == text
     assert 'name = "trip"' in text and "noise_variance = 0.0" in text
+
+
+@dataclasses.dataclass(frozen=True)
+class _Note:
+    """A table with a free string."""
+
+    note: str = dataclasses.field(default="", metadata=meta(doc="any text"))
+    notes: tuple[str, ...] = dataclasses.field(default=(), metadata=meta(doc="more text"))
+
+
+def test_dump_escapes_control_characters_and_delete(tmp_path):
+    # TOML forbids U+0000-U+001F (but tab) and U+007F unescaped in a basic string.
+    text = 'a\x7fb\x01c\td"e\\f\u00e9'
+    obj = _Note(note=text, notes=(text, "\x7f"))
+    dumped = cfgmod.dump_toml(obj, header="A header.")
+    assert dumped.splitlines() == [
+        "# A header.",
+        "# any text",
+        'note = "a\\u007fb\\u0001c\td\\"e\\\\f\u00e9"',
+        "# more text",
+        'notes = ["a\\u007fb\\u0001c\td\\"e\\\\f\u00e9", "\\u007f"]',
+    ]
+    (tmp_path / "n.toml").write_text(dumped)
+    assert cfgmod.load(tmp_path / "n.toml", _Note) == obj
+
+
+_CHAMPIONS = sorted((Path(__file__).parents[2] / "experiments" / "champions").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", _CHAMPIONS, ids=lambda p: p.stem)
+def test_committed_configs_load_and_dump_again(path, tmp_path):
+    # The committed champion files were written by the hand-made writer before tomli_w.
+    raw, text = cfgmod.read_toml(path)
+    raw.pop("champion")
+    drop_retired(raw)
+    cfg = cfgmod.build(Config, raw, cfgmod.Source(str(path), text, ()))
+    (tmp_path / "c.toml").write_text(dump_config(cfg))
+    resolved = dataclasses.replace(cfg.experiment, resolved=True)
+    assert load_config(tmp_path / "c.toml") == dataclasses.replace(cfg, experiment=resolved)
 
 
 def test_defaults_dump_is_valid(write, tmp_path):
