@@ -11,6 +11,11 @@ A run directory's claims follow from its ``experiment.kind`` and, for the paper
 experiments (``paper_evolution``), from ``analysis.claim`` in its results. Every
 verdict rule is in ``CLAIMS``' builders below; the thresholds are stated in the text
 they write, and ``docs/interpretation.md`` (Paper experiments) says why.
+
+The report cites the directories it is given, every one of them. So that it does not
+go stale unseen, it also looks at the finished runs beside them (the other directories
+of their parent folders) and says, for each claim, which runs of it finished after the
+one it cites (``newer``), or, for a claim not run, which runs of it exist there.
 """
 
 from __future__ import annotations
@@ -22,9 +27,11 @@ import shlex
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
+from datetime import datetime, timezone
 from pathlib import Path
 
 from runner import saved
+from runner.rundir import MANIFEST, RESULTS
 
 DEFAULT_OUT = Path("docs/reproduction.md")
 REPRODUCED, PARTLY, NOT, NOT_RUN = "reproduced", "partly", "not", "not run"
@@ -507,21 +514,83 @@ def findings_of(run: Run) -> list[Finding]:
 # The document.
 
 
-def build(runs: list[Run], notes: str = "", notes_path: str | Path | None = None) -> str:
+def finished(run: Run) -> datetime | None:
+    """When the run finished (its manifest's ``finished``; UTC when it names no zone), or
+    None if it does not say."""
+    try:
+        when = datetime.fromisoformat(run.manifest["finished"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    return when if when.tzinfo else when.replace(tzinfo=timezone.utc)
+
+
+def claims_of(run: Run) -> set[str]:
+    """The claims a run tests (none where its results do not read as its kind's)."""
+    try:
+        return {f.claim for f in findings_of(run)}
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError):
+        return set()
+
+
+def beside(runs: list[Run]) -> list[Run]:
+    """The run directories with results beside ``runs`` (in their parent directories),
+    not among them, named as their parents were given (``runs/x``)."""
+    given = {r.path.resolve() for r in runs}
+    parents = {r.path.resolve().parent: r.path.parent for r in runs}
+    out = []
+    for resolved in sorted(parents):
+        for d in sorted(resolved.iterdir()):
+            if d in given or not (d / RESULTS).is_file() or not (d / MANIFEST).is_file():
+                continue
+            try:
+                out.append(load_run(parents[resolved] / d.name))
+            except (saved.MissingData, OSError, ValueError):  # unreadable: not a run
+                continue
+    return out
+
+
+def newer(f: Finding, pool: list[Run], claims: dict[Path, set[str]]) -> list[Run]:
+    """The runs of ``pool`` that test ``f``'s claim and finished after ``f``'s run, newest
+    first; for a claim not run, every run of ``pool`` that tests it."""
+    of_claim = [r for r in pool if f.claim in claims[r.path]]
+    if f.run is None:
+        out = of_claim
+    else:
+        when = finished(f.run)
+        out = [r for r in of_claim if when and finished(r) and finished(r) > when]
+    oldest = datetime.min.replace(tzinfo=timezone.utc)
+    return sorted(out, key=lambda r: finished(r) or oldest, reverse=True)
+
+
+def build(
+    runs: list[Run],
+    notes: str = "",
+    notes_path: str | Path | None = None,
+    others: list[Run] = (),
+) -> str:
     """The Markdown report of ``runs`` (same runs, same text: no date of its own), with
-    ``notes`` (Markdown written by hand: how the runs were made) appended."""
+    ``notes`` (Markdown written by hand: how the runs were made) appended. ``others``
+    (``beside``) are runs not reported: a claim's newer runs among them and among ``runs``
+    are named next to the run cited."""
     found: dict[str, list[Finding]] = {}
     for run in runs:
         for f in findings_of(run):
             found.setdefault(f.claim, []).append(f)
+    pool = [*runs, *others]
+    claims = {r.path: claims_of(r) for r in pool}
+    given = {r.path for r in runs}
     order = [c for c, _ in CLAIMS] + [c for c in found if c not in dict(CLAIMS)]
     commands = dict(CLAIMS)
     rows, sections = [], []
     for claim in order:
         for f in found.get(claim) or [Finding(claim, "", "", NOT_RUN, "no run directory given")]:
+            later = newer(f, pool, claims)
             where = f"`{f.run.path}`" if f.run else f"`{commands.get(claim, '')}`"
+            if later:
+                paths = ", ".join(f"`{r.path}`" for r in later)
+                where += f" ({'newer' if f.run else 'run'}: {paths})"
             rows.append(f"| {_title(f)} | {f.verdict} | {where} |")
-            sections.append(_section(f, commands.get(claim, "")))
+            sections.append(_section(f, commands.get(claim, "")) + _newer_text(f, later, given))
     sources = sorted({str(r.path) for r in runs})
     lines = [
         "# Reproduction report: Santos & Campo (2012)",
@@ -597,6 +666,28 @@ def _section(f: Finding, command: str) -> str:
     return "\n".join(out)
 
 
+def _newer_text(f: Finding, later: list[Run], given: set[Path]) -> str:
+    """The section's line on the claim's runs that finished after the one cited (or, for
+    a claim not run, that exist beside the runs given)."""
+    if not later:
+        return ""
+    items = []
+    for r in later:
+        when = r.manifest.get("finished")
+        about = [f"finished {when}"] if when else []
+        if r.variant:
+            about.append("variant: " + ", ".join(f"`{v}`" for v in r.variant))
+        about.append("in this report" if r.path in given else "not in this report")
+        items.append(f"`{r.path}` ({', '.join(about)}; made by `{r.command}`)")
+    if f.run is None:
+        return "\n- **Runs of this claim beside those given**: " + "; ".join(items) + "."
+    return (
+        "\n- **Newer run**: this claim was run again after the run cited here: "
+        + "; ".join(items)
+        + ". The verdict above is the cited run's."
+    )
+
+
 def write(
     dirs: list[str | Path], out: str | Path = DEFAULT_OUT, notes: str | Path | None = None
 ) -> Path:
@@ -609,6 +700,7 @@ def write(
         except OSError as e:
             raise saved.MissingData(f"{notes}: cannot read the notes file ({e.strerror})") from e
     runs = [load_run(d) for d in dirs]
+    others = beside(runs)
     for run in runs:
         if not findings_of(run):
             claim = run.results.get("claim", "") if isinstance(run.results, dict) else ""
@@ -617,7 +709,7 @@ def write(
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(build(runs, notes_text, notes), encoding="utf-8")
+    tmp.write_text(build(runs, notes_text, notes, others), encoding="utf-8")
     tmp.replace(out)
     return out
 

@@ -245,6 +245,50 @@ def test_the_log_line_names_its_best_the_mean_of_the_runs_best():
     )
 
 
+def _saved_run(root: Path, name: str, claim: str, finished: str, argv_tail=()) -> str:
+    """A paper_evolution run directory ``root/name`` of one claim, finished then."""
+    d = root / name
+    d.mkdir(parents=True)
+    best = {"hip": {"period": 80.0, "cycle_period": 80.0, "rhythmic": True}}
+    res = {"claim": claim, "rows": [_row()], "protocol": {"walker_distance": 1.0},
+           "points": [{"best": best}]}  # fmt: skip
+    argv = ["cpg", "run", f"{claim}.toml", *argv_tail, "--out", str(d)]
+    manifest = {"experiment": {"kind": "paper_evolution"}, "finished": finished, "argv": argv}
+    (d / "results.json").write_text(json.dumps(res))
+    (d / "manifest.json").write_text(json.dumps(manifest))
+    return str(Path(root.name) / name)
+
+
+def test_the_report_names_newer_runs_of_a_claim_than_the_one_it_cites(tmp_path, monkeypatch):
+    """A report of an old run says that a newer run of its claim lies beside it (in the
+    summary and the claim's section), and names the runs of a claim it was not given."""
+    monkeypatch.chdir(tmp_path)
+    runs = tmp_path / "runs"
+    old = _saved_run(runs, "fig8_old", "fig8", "2026-12-16T07:56:21+00:00")
+    new = _saved_run(runs, "fig8_new", "fig8", "2026-12-18T10:00:00+00:00",
+                     ["--profile", "walkable_complete"])  # fmt: skip
+    flat = _saved_run(runs, "fig6_flat", "fig6", "2026-12-17T10:00:00+00:00")
+    out = tmp_path / "report.md"
+    assert cli.main(["report", old, "-o", str(out)]) == cli.EXIT_OK
+    text = out.read_text()
+    assert f"| Fig. 8 (complete biped) | reproduced | `{old}` (newer: `{new}`) |" in text
+    assert (
+        f"- **Newer run**: this claim was run again after the run cited here: `{new}` "
+        "(finished 2026-12-18T10:00:00+00:00, not in this report; made by `cpg run fig8.toml "
+        f"--profile walkable_complete --out {tmp_path / new}`). The verdict above is the "
+        "cited run's."
+    ) in text
+    assert (
+        f"| Fig. 6 (flat) | not run | `cpg run experiments/fig6_flat.toml` (run: `{flat}`) |"
+        in text
+    )
+    assert f"- **Runs of this claim beside those given**: `{flat}` (finished" in text
+    assert cli.main(["report", old, new, "-o", str(out)]) == cli.EXIT_OK
+    both = out.read_text()
+    assert f"`{old}` (newer: `{new}`)" in both and "in this report; made by" in both
+    assert f"`{new}` (newer" not in both  # nothing newer than the newest
+
+
 def _verdict(claim: str, rows: list[dict], **extra) -> str:
     res = {"claim": claim, "rows": rows, "protocol": {"walker_distance": 1.0}, **extra}
     return report.findings_of(_run(res))[-1].verdict
