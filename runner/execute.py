@@ -94,7 +94,16 @@ def execute(
 
 @contextlib.contextmanager
 def _sigterm_as_interrupt():
-    """Treat SIGTERM (a scheduler's kill) like Ctrl-C, so the manifest says so."""
+    """Treat SIGTERM (a scheduler's kill) like Ctrl-C, so the manifest says so.
+
+    SIGINT stays as cpg was started with it. A background job of a non-interactive shell
+    (``cpg run ... &`` in a script, nohup or not) starts with SIGINT ignored (POSIX):
+    there a Ctrl-C at the terminal reaches the script's whole process group, and the
+    ignore keeps it from stopping the background jobs too. Python then raises no
+    KeyboardInterrupt, and cpg does not undo that choice either (as Python does not): a
+    ``kill -INT`` of such a run does nothing, ``kill PID`` (SIGTERM) stops it the same way
+    as Ctrl-C, checkpoint and "Resume with" line included. (From an interactive shell a
+    background job starts with SIGINT at its default, and ``kill -INT`` stops it.)"""
 
     def raise_interrupt(signum, frame):
         raise KeyboardInterrupt

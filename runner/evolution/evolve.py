@@ -400,15 +400,26 @@ class Evolution:
                         bipeds_per_s=info["bipeds"] / max(info["eval_s"], 1e-9),
                     )
             except KeyboardInterrupt:
-                # The checkpoint of the last completed generation is on disk (written
-                # atomically after each one); a generation cut short is redone on resume.
-                self.progress.error(
-                    f"interrupted; checkpoint at generation {self.saved_generation} of "
-                    f"{evo.generations} saved in {self.rundir.path / CHECKPOINT}. "
-                    f"Resume with: cpg resume {self.rundir.path}"
-                )
+                self.progress.error(self.interrupted_message())
                 raise
         self.write_champions()
+
+    def interrupted_message(self) -> str:
+        """The line a Ctrl-C prints: what is on disk. That is the checkpoint of the last
+        completed generation (written atomically after each one; a generation cut short is
+        redone on resume), or, cut before the first one was written, no checkpoint: resume
+        then starts again from generation 0."""
+        path, total = self.rundir.path, self.cfg.evolution.generations
+        if not (path / CHECKPOINT).is_file():
+            return (
+                f"interrupted before the first checkpoint: no {CHECKPOINT} in {path} yet "
+                f"(0 of {total} generations saved). Resume with: cpg resume {path} "
+                "(it starts again from generation 0)"
+            )
+        return (
+            f"interrupted; checkpoint at generation {self.saved_generation} of {total} "
+            f"saved in {path / CHECKPOINT}. Resume with: cpg resume {path}"
+        )
 
     def write_champions(self) -> None:
         """``champions.npz``: per run the final champion and every generation's best, as

@@ -10,6 +10,7 @@ interrupted while runs are out.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -136,29 +137,43 @@ def test_scheduler_and_workers_listen_on_loopback_only(workers):
     assert workers.scheduler.startswith("tcp://127.0.0.1:")
 
 
+@contextlib.contextmanager
+def _sigint_raises():
+    """While inside, SIGINT raises KeyboardInterrupt in this process, as in any Python
+    started with SIGINT at its default. A session started as a background job of a
+    non-interactive shell (``./test > log &`` in a script) inherits SIGINT ignored (POSIX),
+    Python then installs no handler, and a SIGINT sent to it is lost (as the os.kill and
+    the ``_thread.interrupt_main`` of this test's earlier versions were in full sessions)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def test_resume_of_an_interrupted_cluster_run_recomputes_only_unfinished_runs(
     workers, reference, tmp_path, capsys, monkeypatch
 ):
     """Ctrl-C of the client once 2 runs are done; then ``cpg resume``: only the others are
     computed, from their checkpoints.
 
-    The KeyboardInterrupt is raised in the client's loop as the second run is counted, as a
-    Ctrl-C there would raise it. (A SIGINT sent to this process from a thread never became
-    a KeyboardInterrupt in full test sessions, for a reason not found yet; cpg's own
-    Ctrl-C, a real signal to a real process, is tested by
-    test_evolution.py::test_ctrl_c_and_sigkill_then_cpg_resume_is_bit_identical.)"""
+    The Ctrl-C is a SIGINT to this process, which runs the client, sent as the client
+    counts the second finished run (so the other runs are still out, whatever the
+    machine's load). cpg's Ctrl-C of a ``cpg`` process is tested by
+    test_evolution.py::test_ctrl_c_and_sigkill_then_cpg_resume_is_bit_identical."""
     toy_file, ref = reference
     out = tmp_path / "cut"
     finish = cluster._Tally.finish
 
-    def finish_then_interrupt(self, w):
+    def finish_then_ctrl_c(self, w):
         added = finish(self, w)
-        if self.finished >= 2:
-            raise KeyboardInterrupt
+        if self.finished == 2:
+            os.kill(os.getpid(), signal.SIGINT)
         return added
 
-    monkeypatch.setattr(cluster._Tally, "finish", finish_then_interrupt)
-    assert _run(toy_file, out, "-q", "--scheduler", workers.scheduler) == 130
+    monkeypatch.setattr(cluster._Tally, "finish", finish_then_ctrl_c)
+    with _sigint_raises():
+        assert _run(toy_file, out, "-q", "--scheduler", workers.scheduler) == 130
     monkeypatch.undo()
     assert f"Resume with: cpg resume {out}" in capsys.readouterr().err
     time.sleep(0.5)  # the tasks still running stop at their next generation (ATTEMPT)

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from runner import cli
 from runner.config.schema import dump_config, load_config
 from runner.config.schema_modulation import CoefSchedule
 from runner.evolution import genome
@@ -239,19 +240,24 @@ def test_a_checkpoint_of_an_older_schema_resumes_another_config_does_not(toy, tm
         Evolution(cfg, RunDir(tmp_path / "part"), Progress(quiet=True), evaluator=ev).load()
 
 
+# ``[sys.executable, *SIGINT_DEFAULT, *argv]`` runs ``argv`` with SIGINT at its default.
+# A background job of a non-interactive shell (``./test > log &`` in a script) inherits
+# SIGINT ignored (POSIX), and so would every process this session starts; a Python
+# started so installs no KeyboardInterrupt handler, and a Ctrl-C of ``cpg`` is then lost.
+# A wrapper resets it before exec, not ``preexec_fn``: the session has threads (Dask,
+# tests/warm), and a preexec_fn may deadlock then (subprocess's documentation).
+SIGINT_DEFAULT = (
+    "-c",
+    "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+    "os.execv(sys.argv[1], sys.argv[1:])",
+)
+
+
 def _cpg(*args, cwd):
+    """A ``cpg`` process as a user's shell starts it: SIGINT at its default."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    cmd = [sys.executable, *CPG, *args]
-    # A shell's background job inherits SIGINT ignored, and Python then never raises
-    # KeyboardInterrupt; give the child the default disposition whoever launched pytest.
-    return subprocess.Popen(
-        cmd,
-        cwd=cwd,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-    )
+    cmd = [sys.executable, *SIGINT_DEFAULT, sys.executable, *CPG, *args]
+    return subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
 def _checkpoint_generation(path: Path) -> int:
@@ -314,6 +320,37 @@ def test_ctrl_c_and_sigkill_then_cpg_resume_is_bit_identical(toy, tmp_path):
     previous = manifest["previous_manifests"]
     assert [m["status"] for m in previous] == ["interrupted", "running"]  # Ctrl-C, SIGKILL
     assert manifest["overrides"] == [{"key": "evolution.elite", "value": 1}]  # kept by resume
+
+
+@pytest.mark.parametrize("cut", [0, 2])
+def test_a_ctrl_c_says_what_checkpoint_is_on_disk(toy, tmp_path, capsys, monkeypatch, cut):
+    """Ctrl-C in generation ``cut`` (0: before any checkpoint) of a ``cpg run``: the line
+    names the checkpoint that is there, or says there is none; ``cpg resume`` finishes."""
+    toy_config(tmp_path)  # writes toy.toml
+    out = tmp_path / "cut"
+    step = Evolution.step
+
+    def step_or_ctrl_c(self):
+        if self.generation == cut:
+            raise KeyboardInterrupt  # what Python's SIGINT handler raises
+        return step(self)
+
+    monkeypatch.setattr(Evolution, "step", step_or_ctrl_c)
+    assert cli.main(["run", str(tmp_path / "toy.toml"), "--out", str(out), "-q"]) == 130
+    monkeypatch.undo()
+    said = {
+        0: f"interrupted before the first checkpoint: no checkpoint.npz in {out} yet (0 of 4 "
+        f"generations saved). Resume with: cpg resume {out} (it starts again from generation 0)",
+        2: f"interrupted; checkpoint at generation 2 of 4 saved in {out / CHECKPOINT}. "
+        f"Resume with: cpg resume {out}",
+    }
+    assert capsys.readouterr().err.splitlines() == [
+        said[cut],
+        f"cpg: interrupted; partial run in {out}",
+    ]
+    assert (out / CHECKPOINT).is_file() == (cut > 0)
+    assert cli.main(["resume", str(out), "-q"]) == 0
+    assert _checkpoint_generation(out) == 4
 
 
 def _with(cfg, **tables):
