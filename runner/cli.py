@@ -22,8 +22,8 @@ from pathlib import Path
 from runner import report, resume
 from runner.cluster import cli as cluster_cli
 from runner.cluster import slurm as cluster_slurm
-from runner.config import cost
 from runner.config.schema import dump_config
+from runner.evolution import cost
 from runner.execute import EXIT_FAILED, EXIT_OK, EXIT_USAGE, execute, load_or_report, print_error
 from runner.experiments import EXPERIMENTS, resolve
 from runner.measure import robustness_cmd

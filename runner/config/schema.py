@@ -21,6 +21,7 @@ from ctrnn.settings import ADAPTATION_RULES
 from ctrnn.settings import Settings as _CTRNNSettings
 from runner.config import loader as _config
 from runner.config import sweep as config_sweep
+from runner.config.kinds import EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS, TABLES
 from runner.config.loader import meta
 from runner.config.schema_body import Physics
 from runner.config.schema_execution import Execution
@@ -29,15 +30,8 @@ from runner.config.schema_networks import NTU as _NTU
 from runner.config.schema_networks import Census, CensusSetting, Fig1, Fig2  # noqa: F401 (re-exported)
 from runner.config.schema_perturbation import Perturbation, Robustness
 from runner.config.schema_sensors import Feedback, Sensors
-from runner.evolution.genome import STRATEGIES
-from runner.experiments import (
-    EPISODE_KINDS,
-    EVOLUTION_KINDS,
-    EXPERIMENTS,
-    SWEEP_KINDS,
-    TABLES,
-    ignored_keys,
-)  # fmt: skip
+from runner.config.strategies import STRATEGIES
+from runner.experiments import ignored_keys
 
 _CTRNN_DEFAULTS = _CTRNNSettings()  # ctrnn owns the defaults of dt and coef
 MAX_EPISODE_STEPS = 2**30  # physics steps; warm-up and launch bounds add to it in int32
@@ -156,17 +150,22 @@ class CTRNN:
         """coef at the episode's start (and of the network-only studies)."""
         return self.schedule.values[0]
 
+    @property
+    def tau_min(self) -> float:
+        return self.tau_range[0]
+
+    @property
+    def tau_max(self) -> float:
+        return self.tau_range[1]
+
 
 @dataclass(frozen=True)
 class Evolution:
     """The genetic algorithm (Sect. 6) and the runs of an experiment (Sect. 7.1)."""
 
     strategies: tuple[str, ...] = field(
-        default=("random", "center_crossing", "adaptive"),
-        metadata=meta(
-            doc="genome strategies compared (Sect. 7.1)",
-            choices=tuple(STRATEGIES),
-        ),
+        default=tuple(STRATEGIES),
+        metadata=meta(doc="genome strategies compared (Sect. 7.1)", choices=STRATEGIES),
     )
     runs: int = field(default=50, metadata=meta(doc="independent GA runs per strategy", ge=1))
     population: int = field(default=100, metadata=meta(doc="individuals per run", ge=2))

@@ -38,7 +38,6 @@ from runner.config.schema_execution import without_execution
 from runner.evolution import ga, genome, trials
 from runner.evolution.episode import END_ERROR, END_HIGH, END_LOW, END_TIME
 from runner.evolution.evaluator import Evaluator
-from runner.experiments import networks
 
 CHECKPOINT = "checkpoint.npz"
 GENERATIONS_CSV = "generations.csv"
@@ -59,7 +58,6 @@ HISTORY_COLUMNS = (
 )
 # Physics error codes (physics.api.ERROR_NAMES) counted in the failed_* columns, in order.
 FAILED_ERRNO = (1, 2, 3, 4)
-_STRATEGY_CODE = {"random": 1, "center_crossing": 2, "adaptive": 3}
 OSCILLATION_WINDOW = 400  # network steps at the end of the episode checked for activity
 
 
@@ -82,8 +80,10 @@ class RunSpec:
 
 
 def run_seed(experiment_seed: int, strategy: str, replicate: int) -> int:
-    """The seed of run (strategy, replicate): a uint32 from a SeedSequence of the three."""
-    seq = np.random.SeedSequence([int(experiment_seed), _STRATEGY_CODE[strategy], replicate])
+    """The seed of run (strategy, replicate): a uint32 from a SeedSequence of the three
+    (the strategy by its ``seed_code``)."""
+    code = genome.get_strategy(strategy).seed_code
+    seq = np.random.SeedSequence([int(experiment_seed), code, replicate])
     return int(seq.generate_state(1, np.uint32)[0])
 
 
@@ -165,7 +165,7 @@ def oscillating(cfg, strategy: str, weight, tau, bias0) -> np.ndarray:
     Table 2 file, is the episode's coef throughout).
     """
     spec = genome.get_strategy(strategy)
-    settings = networks.settings_for(cfg, spec.ctrnn_variant)
+    settings = genome.settings_for(cfg, spec.ctrnn_variant)
     n_steps = network_steps(cfg)
     window = min(OSCILLATION_WINDOW, n_steps)
     record = ctrnn.Record(window=0, summary_window=window)

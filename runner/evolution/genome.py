@@ -14,7 +14,7 @@ So ``random`` has n^2 + 2n genes (48 for the simple biped, 99 for the complete o
 neuron), then an evolved coef gain; the strategy's genes and their decoding are unchanged
 (``genome_length``, ``split``).
 
-Biases per strategy (``STRATEGIES``):
+Biases per strategy (``STRATEGIES``, declared in ``runner.config.strategies``):
 
 - ``random``: the encoded biases, fixed (a conventional CTRNN, ``ctrnn`` variant "plain");
 - ``center_crossing``: Eq. 2 from the decoded weights, fixed;
@@ -23,64 +23,37 @@ Biases per strategy (``STRATEGIES``):
   Lamarckian combination"); they are a pure function of (run seed, genome bits), so an
   individual keeps its initial biases wherever and whenever it is evaluated: the elite
   copy scores the same every generation and a batch or a resume cannot change them.
+
+``settings_for``: the ``ctrnn.Settings`` of a config's network for a strategy's variant,
+which the evolution and the network studies (``runner.experiments``) both simulate with.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 import ctrnn
-
-
-@dataclass(frozen=True)
-class Strategy:
-    """One genome strategy of Table 2: everything that differs between strategies is
-    here (``bias``: how a genome's biases are made, ``adapts``: whether they adapt at
-    run time, Eq. 4), so no caller compares strategy names."""
-
-    name: str
-    ctrnn_variant: str  # "plain" | "center_crossing" | "adaptive" (ctrnn.VARIANTS)
-    description: str
-    bias: str  # "encoded" (genes) | "center_crossing" (Eq. 2) | "random_initial" (see decode)
-
-    @property
-    def adapts(self) -> bool:
-        """Whether the network's biases adapt during an episode (Eq. 4)."""
-        return self.ctrnn_variant == "adaptive"
-
-    def n_genes(self, n_neurons: int) -> int:
-        """Genome length: n^2 weights, n biases (random only), n time constants."""
-        return n_neurons * n_neurons + (n_neurons if self.bias == "encoded" else 0) + n_neurons
-
-
-STRATEGIES: dict[str, Strategy] = {
-    "random": Strategy("random", "plain", "weights, biases, time constants encoded", "encoded"),
-    "center_crossing": Strategy(
-        "center_crossing",
-        "center_crossing",
-        "weights, time constants; biases Eq. 2",
-        "center_crossing",
-    ),
-    "adaptive": Strategy(
-        "adaptive",
-        "adaptive",
-        "weights, time constants; random biases adapted (Eq. 4)",
-        "random_initial",
-    ),
-}
+from runner.config.strategies import (  # noqa: F401 (re-exported)
+    STRATEGIES,
+    Strategy,
+    get_strategy,
+)
 
 _STREAM_ADAPTIVE_BIAS = 0xB1A5  # keeps the initial-bias draws apart from the GA's streams
 
 
-def get_strategy(name: str) -> Strategy:
-    """The strategy called ``name``; an unknown name raises ``ValueError`` listing the valid."""
-    try:
-        return STRATEGIES[name]
-    except KeyError:
-        valid = ", ".join(repr(k) for k in STRATEGIES)
-        raise ValueError(f"unknown strategy {name!r}; valid strategies: {valid}") from None
+def settings_for(cfg, variant: str, noise_variance: float = 0.0, noise_seed: int = 0):
+    """``ctrnn.Settings`` of the config's network (``[ctrnn]``), for ``variant``."""
+    c = cfg.ctrnn
+    return ctrnn.Settings(
+        dt=c.dt,
+        variant=variant,
+        adaptation_rule=c.adaptation,
+        coef=c.coef0,
+        bias_limit=c.bias_range if c.clip_bias else None,
+        noise_variance=noise_variance,
+        noise_seed=noise_seed,
+    )
 
 
 def genome_length(strategy: Strategy, n_neurons: int, sensors) -> int:

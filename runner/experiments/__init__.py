@@ -16,7 +16,8 @@ The CLI writes ``config.toml`` and ``manifest.json`` before calling it, and
 Entries are ``"module:function"`` strings, imported only when that kind runs,
 so a broken or slow-to-import experiment does not affect the others; a
 callable is accepted too (tests register one with ``monkeypatch.setitem``).
-The keys are the valid choices of ``experiment.kind`` (``runner.config.schema``).
+The registry and the kinds' tables are declared in ``runner.config.kinds`` (the config
+checks ``experiment.kind`` against its keys, and must not import the experiments).
 """
 
 from __future__ import annotations
@@ -25,43 +26,17 @@ import importlib
 from collections.abc import Callable
 from typing import Any
 
+from runner.config.kinds import (  # noqa: F401 (re-exported)
+    EPISODE_KINDS,
+    EVOLUTION_KINDS,
+    EVOLUTION_TABLES,
+    EXPERIMENTS,
+    SWEEP_KINDS,
+    TABLES,
+)
+
 Experiment = Callable[[Any, Any, Any], dict]
 
-EXPERIMENTS: dict[str, str | Experiment] = {
-    "fig1_initial_conditions": "runner.experiments.fig1:run",
-    "fig2_noise": "runner.experiments.fig2:run",
-    "oscillation_census": "runner.experiments.census:run",
-    "table2_strategies": "runner.experiments.table2:run",
-    "paper_evolution": "runner.experiments.paper:run",
-    "walkers_screen": "runner.experiments.screen:run",
-    "modulation": "runner.experiments.modulation:run",
-    "feedback": "runner.experiments.feedback:run",
-}
-
-# Kinds that take a sweep (a list of values where one is expected; runner.config.sweep):
-# they run every point (runner.evolution.sweep). The others run one configuration.
-SWEEP_KINDS: tuple[str, ...] = ("paper_evolution", "walkers_screen")
-# Kinds that evolve controllers for a body: one CTRNN neuron per actuated joint.
-EVOLUTION_KINDS: tuple[str, ...] = (
-    "table2_strategies", "paper_evolution", "walkers_screen", "feedback",
-)  # fmt: skip
-# The config tables each kind reads (besides [experiment]); a file's other tables have no
-# effect on it, and loading says so (runner.config.schema.table_warnings).
-# [execution] says where the GA runs are computed (runner/cluster/client.py).
-EVOLUTION_TABLES = (
-    "ctrnn", "census", "physics", "evolution", "fitness", "coupling", "analysis", "sensors",
-    "perturbation", "robustness", "execution",
-)  # fmt: skip
-TABLES: dict[str, tuple[str, ...]] = {
-    "fig1_initial_conditions": ("ctrnn", "fig1"),
-    "fig2_noise": ("ctrnn", "fig1", "fig2"),
-    "oscillation_census": ("ctrnn", "census"),
-    "table2_strategies": EVOLUTION_TABLES,
-    "paper_evolution": EVOLUTION_TABLES,
-    "walkers_screen": EVOLUTION_TABLES,
-    "modulation": ("modulation",),  # the champions bring their own configs
-    "feedback": EVOLUTION_TABLES + ("feedback",),
-}
 # Keys of a table a kind reads that this kind does not use (always, or when the
 # condition holds): a file or --set that gives one gets a warning line saying so
 # (runner.config.schema.table_warnings). key -> (condition on the Config, why).
@@ -143,10 +118,6 @@ def ignored_keys(kind: str, cfg) -> dict[str, str]:
         for key, (applies, why) in IGNORED.get(kind, {}).items()
         if applies is None or applies(cfg)
     }
-
-
-# Kinds that run episodes of a body (where a coef schedule acts).
-EPISODE_KINDS: tuple[str, ...] = EVOLUTION_KINDS + ("modulation",)
 
 
 def resolve(kind: str) -> Experiment:

@@ -28,6 +28,7 @@ import numpy as np
 
 import ctrnn
 from runner.config.schema import Config, steps
+from runner.evolution import genome
 from runner.experiments import networks
 from runner.see import figures
 
@@ -59,7 +60,7 @@ def _active(cfg, weight, tau, bias, starts, variant, rule) -> np.ndarray:
     n_nets, n_starts, n = starts.shape
     if variant == "adaptive" and c.adaptive_initial_bias == "center_crossing":
         bias = ctrnn.center_crossing_bias(weight)
-    settings = dataclasses.replace(networks.settings_for(cfg, variant), adaptation_rule=rule)
+    settings = dataclasses.replace(genome.settings_for(cfg, variant), adaptation_rule=rule)
     n_steps = steps(c.transient + c.window, cfg.ctrnn.dt)
     record = ctrnn.Record(window=0, summary_window=steps(c.window, cfg.ctrnn.dt))
     flat = starts.reshape(-1, n)

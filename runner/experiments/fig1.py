@@ -23,6 +23,7 @@ import numpy as np
 
 import ctrnn
 from runner.config.schema import Config, steps
+from runner.evolution import genome
 from runner.experiments import networks
 from runner.measure import analysis
 from runner.see import figures
@@ -42,7 +43,7 @@ def simulate_starts(cfg: Config, params: ctrnn.Params, starts: np.ndarray, varia
     ``[n_starts]`` copies of the network, every step recorded."""
     n_steps = steps(cfg.fig1.transient + cfg.fig1.window, cfg.ctrnn.dt)
     batch = params.select(np.zeros(len(starts), dtype=np.int64))
-    return ctrnn.simulate(batch, starts, n_steps, networks.settings_for(cfg, variant))
+    return ctrnn.simulate(batch, starts, n_steps, genome.settings_for(cfg, variant))
 
 
 def summarise(window: np.ndarray, dt: float) -> tuple[dict, list[dict]]:

@@ -19,6 +19,7 @@ import numpy as np
 
 import ctrnn
 from runner.config.schema import Config, steps
+from runner.evolution import genome
 from runner.experiments import fig1, networks
 from runner.measure import analysis
 from runner.see import figures
@@ -34,7 +35,7 @@ def _runs(cfg: Config, params: ctrnn.Params, starts: np.ndarray, k_var: int, var
         net_id=np.arange(n_runs),
     )
     seed = int(networks.rng(cfg.experiment.seed, networks.STREAM_NOISE, k_var).integers(2**32))
-    settings = networks.settings_for(cfg, "adaptive", variance, seed)
+    settings = genome.settings_for(cfg, "adaptive", variance, seed)
     n_steps = steps(cfg.fig2.transient + cfg.fig2.window, cfg.ctrnn.dt)
     return ctrnn.simulate(batch, starts, n_steps, settings)
 

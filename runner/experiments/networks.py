@@ -23,6 +23,7 @@ import numpy as np
 
 import ctrnn
 from runner.config.schema import Config, steps
+from runner.evolution.genome import settings_for
 from runner.measure import analysis
 
 # Purposes keep the random streams of different draws apart.
@@ -44,20 +45,6 @@ def draw_weights_tau(
     weight = gen.uniform(-weight_range, weight_range, (n_nets, n, n))
     tau = gen.uniform(tau_range[0], tau_range[1], (n_nets, n))
     return weight, tau
-
-
-def settings_for(cfg: Config, variant: str, noise_variance: float = 0.0, noise_seed: int = 0):
-    """``ctrnn.Settings`` of the config's network, for ``variant``."""
-    c = cfg.ctrnn
-    return ctrnn.Settings(
-        dt=c.dt,
-        variant=variant,
-        adaptation_rule=c.adaptation,
-        coef=c.coef0,
-        bias_limit=c.bias_range if c.clip_bias else None,
-        noise_variance=noise_variance,
-        noise_seed=noise_seed,
-    )
 
 
 def candidate(cfg: Config, index: int) -> ctrnn.Params:

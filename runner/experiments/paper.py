@@ -39,7 +39,7 @@ from runner.config.sweep import dirname
 from runner.evolution import genome, sweep
 from runner.evolution.episode import END_NAMES
 from runner.evolution.evolve import Evolution, expand_runs
-from runner.experiments import networks, table2
+from runner.experiments import table2
 from runner.measure import analysis, gait, robustness
 from runner.see import figures, figures_evolution, replay, trajectory
 
@@ -141,7 +141,7 @@ def open_loop_outputs(cfg, champ, n_steps: int) -> np.ndarray:
     """[n_steps, N] node outputs in the episode's iterations (after the warm-up),
     float64: the champion's network from y = 0 as in the evaluation kernel."""
     spec = genome.get_strategy(champ.strategy)
-    settings = networks.settings_for(cfg, spec.ctrnn_variant)
+    settings = genome.settings_for(cfg, spec.ctrnn_variant)
     weight = champ.weight[None] if champ.weight.ndim == 2 else champ.weight
     params = ctrnn.Params(weight, champ.tau.reshape(1, -1), champ.bias0.reshape(1, -1))
     warm = cfg.fitness.warmup_steps

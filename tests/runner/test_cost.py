@@ -1,4 +1,4 @@
-"""runner.config.cost: a run's biped-steps and memory estimated before it starts; a run that
+"""runner.evolution.cost: a run's biped-steps and memory estimated before it starts; a run that
 cannot fit is refused (exit 2, nothing written), naming the file and the key."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from runner import cli
-from runner.config import cost
 from runner.config.schema import load_config
+from runner.evolution import cost
 
 ROOT = Path(__file__).resolve().parents[2]
 QUICK = ROOT / "experiments" / "walker_quick.toml"
@@ -60,7 +60,7 @@ def test_a_bipeds_bytes_are_those_of_the_evaluators_fields(name):
     evaluator = Evaluator(cfg, 2)
     fields = [
         f
-        for container in (evaluator.state, evaluator.net, evaluator.episode)
+        for container in (evaluator.state, evaluator.net, evaluator.ep)
         for f in vars(container).values()
         if isinstance(f, ti.Field)
     ]

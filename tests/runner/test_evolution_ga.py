@@ -1,12 +1,14 @@
 """GA and genomes (Sect. 6, 7.1): host-side NumPy only, no Taichi (the Mann-Whitney test:
 test_stats.py)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 import ctrnn
 from runner.config.loader import ConfigError
-from runner.config.schema import load_config
+from runner.config.schema import Evolution, load_config
 from runner.evolution import ga, genome
 
 _WR, _BR, _TAU = 16.0, 16.0, (0.5, 5.0)
@@ -23,6 +25,16 @@ def test_gene_counts_match_sect6(name, n, expected):
 def test_unknown_strategy_lists_valid_ones():
     with pytest.raises(ValueError, match="unknown strategy 'plain'; valid strategies: 'random'"):
         genome.get_strategy("plain")
+
+
+def test_the_strategy_registry_is_the_one_list_of_strategies():
+    """``evolution.strategies``' default and valid values are the registry's, in Table 2's
+    order, and a run's seed keeps each strategy's code (the committed runs' seeds)."""
+    names = ("random", "center_crossing", "adaptive")
+    assert tuple(genome.STRATEGIES) == names == Evolution().strategies
+    meta = {f.name: f for f in dataclasses.fields(Evolution)}["strategies"].metadata["cfg"]
+    assert meta.valid_choices() == names
+    assert [genome.STRATEGIES[s].seed_code for s in names] == [1, 2, 3]
 
 
 def test_decode_maps_genes_linearly():

@@ -21,6 +21,7 @@ from runner import cli, saved
 from runner.config.loader import ConfigError
 from runner.config.schema import load_config
 from runner.config.schema_sensors import MAX_SENSORS, SENSORS, Sensors
+from runner.evolution import episode
 from runner.evolution.episode import EpisodeSettings, func_sensors
 from runner.see import replay
 from tests.runner.toy import KERNEL_TABLES, evolve, toy
@@ -63,20 +64,30 @@ def test_gene_layout():
 # -- the readings on the simple biped ---------------------------------------------------
 
 
-@ti.kernel
-def _kernel_read(
-    model: ti.template(),
-    state: ti.template(),
-    params: ti.template(),
-    es: ti.template(),
-    out: ti.types.ndarray(),
-):
-    for i_e in range(out.shape[0]):
-        com = state.xcom[i_e, 0]
-        sensed, slope = func_sensors(model, state, params, i_e, com, es)
-        for k in ti.static(range(MAX_SENSORS)):
-            out[i_e, k] = sensed[k]
-        out[i_e, MAX_SENSORS] = slope
+def _reader():
+    """A kernel around ``func_sensors``: the readings and the raw slope into ``out`` [n,
+    MAX_SENSORS + 1]. A new one compiles on first use with the ``SENSORS`` that
+    ``runner.evolution.episode`` holds then."""
+
+    @ti.kernel
+    def read(
+        model: ti.template(),
+        state: ti.template(),
+        params: ti.template(),
+        es: ti.template(),
+        out: ti.types.ndarray(),
+    ):
+        for i_e in range(out.shape[0]):
+            com = state.xcom[i_e, 0]
+            sensed, slope = func_sensors(model, state, params, i_e, com, es)
+            for k in ti.static(range(MAX_SENSORS)):
+                out[i_e, k] = sensed[k]
+            out[i_e, MAX_SENSORS] = slope
+
+    return read
+
+
+_kernel_read = _reader()
 
 
 @pytest.fixture(scope="module")
@@ -123,6 +134,31 @@ def test_readings_follow_the_body(simple, feet):
     sim.step(1)
     after = _read(sim, es)
     assert np.all(after[~air, :2] == 1.0) and np.all(after[air, :2] == 0.0)
+
+
+def test_the_readings_are_laid_out_in_the_order_of_sensors(simple, feet, monkeypatch):
+    """The kernel places each reading where ``SENSORS`` names it (the sensor weights and
+    scales follow that order): under the reversed order every reading moves with its name."""
+    sim, es, n = simple, feet, simple.n_envs
+    m = sim.model_np
+    pos, _, q = m.standing_pose(0.0)
+    pitch = np.linspace(-0.2, 0.2, n)
+    quats = np.stack([[np.cos(a / 2), 0.0, np.sin(a / 2), 0.0] for a in pitch])
+    qvel = np.zeros((n, m.n_dofs))
+    qvel[:, 4] = np.linspace(-1.5, 0.5, n)
+    sim.configure(slope_deg=8.6)
+    sim.reset(base_pos=np.tile(pos, (n, 1)), base_quat=quats, joint_q=q, qvel=qvel)
+    sim.body_pos()
+    as_declared = np.zeros((n, MAX_SENSORS + 1))
+    _reader()(sim.model, sim.state, sim.params, es, as_declared)
+    reversed_order = SENSORS[::-1]
+    monkeypatch.setattr(episode, "SENSORS", reversed_order)
+    as_reversed = np.zeros((n, MAX_SENSORS + 1))
+    _reader()(sim.model, sim.state, sim.params, es, as_reversed)
+    for name in SENSORS:
+        k, j = SENSORS.index(name), reversed_order.index(name)
+        assert np.array_equal(as_reversed[:, j], as_declared[:, k]), name
+    assert not np.array_equal(as_reversed, as_declared)  # the readings differ
 
 
 # -- closed loop against open loop on the toy chain -------------------------------------

@@ -16,8 +16,10 @@ import os
 from dataclasses import dataclass
 from types import SimpleNamespace
 
+from runner.config.kinds import EVOLUTION_KINDS
+from runner.config.schema import steps as steps_of
+from runner.config.schema import sweep_points
 from runner.evolution import genome
-from runner.experiments import EVOLUTION_KINDS
 
 # Biped-steps per second on one thread (bench/physics.py: 44-47 k for the simple biped
 # on the 2-core development machine); only to put the step count in hours.
@@ -47,9 +49,6 @@ class Cost:
 
 def estimate(cfg) -> Cost | None:
     """The cost of an evolution kind's run (None for the other kinds)."""
-    from runner.config.schema import steps as steps_of
-    from runner.config.schema import sweep_points
-
     if cfg.experiment.kind not in EVOLUTION_KINDS:
         return None
     steps, ga, kept, evaluator = 0.0, 0.0, 0.0, 0.0
