@@ -20,7 +20,7 @@ from physics.dynamics import func_bias_forces, func_mass_matrix
 from physics.ground import MAX_PLANES, Ground
 from physics.kinematics import F, func_body_twists, func_forward_kinematics
 from physics.model import BUILD_DEFAULTS, BipedModel, quat_to_mat
-from physics.solver import func_step
+from physics.solver import MODE_HOLD, func_step
 
 FRICTION_MAX = 1e6  # "maximum friction" (ODE's dInfinity): no slipping at any load
 DEFAULT_ITERATIONS = 20  # PGS sweeps per step (measured in docs/physics.md)
@@ -195,8 +195,19 @@ class StateFields:
     Dynamics (per step): mass_matrix [i_e, i_dof, i_dof] (the joint-space mass matrix M,
         kg, kg m, kg m^2); qfrc_bias [i_e, 0, i_dof] (the bias forces C(q, qvel) less the
         applied joint torques, N or N m: MuJoCo's qfrc_bias).
-    Scratch (per step): xpos, xrot, xcom, xinert, twist_w/v, acc_w/v, frc_n/f, ci_m/h/rot
-        [i_e, i_b]; dof_a, dof_u [i_e, i_dof]; row_* [i_e, i_row].
+    Scratch (per step), per body [i_e, i_b]: xpos, xrot, xcom, xinert (world frames, coms
+        and inertias about the com), twist_w/v, acc_w/v (Newton-Euler's twists and
+        accelerations); subtree_mass (kg), subtree_first_moment (kg m: mass times com)
+        and subtree_inertia (kg m^2, the rotational inertia about the world origin): the
+        body's spatial inertia, summed over its subtree by func_mass_matrix (the CRBA's
+        composite inertia); subtree_bias_torque (N m, about the world origin) and
+        subtree_bias_force (N): the spatial force that moves the body at qacc = 0 under
+        gravity, summed over its subtree by func_bias_forces. Per DoF [i_e, i_dof]:
+        dof_a, dof_u (the motion subspace S). The constraint solve: row_* [i_e, i_row];
+        free_rhs [i_e, 0, a] (a < n_free, over the free DoFs free_idx), a right side
+        solved in place (func_solve_free, the direct solve); direct_matrix [i_e, a, b],
+        the direct solve's matrix M_FF + sum_r J_rF^T J_rF / eps_r (lower triangle;
+        physics/direct.py).
     """
 
     def __init__(self, mf: ModelFields, n_envs: int, max_contacts: int):
@@ -221,8 +232,9 @@ class StateFields:
         self.cand_lambda = ti.field(F, (n, max(mf.n_cand, 1) * MAX_PLANES, 3))
         self.xpos, self.xrot, self.xcom, self.xinert = v3(n, nb), m3(n, nb), v3(n, nb), m3(n, nb)
         self.twist_w, self.twist_v, self.acc_w, self.acc_v = (v3(n, nb) for _ in range(4))
-        self.frc_n, self.frc_f = v3(n, nb), v3(n, nb)
-        self.ci_m, self.ci_h, self.ci_rot = ti.field(F, (n, nb)), v3(n, nb), m3(n, nb)
+        self.subtree_bias_torque, self.subtree_bias_force = v3(n, nb), v3(n, nb)
+        self.subtree_mass = ti.field(F, (n, nb))
+        self.subtree_first_moment, self.subtree_inertia = v3(n, nb), m3(n, nb)
         self.dof_a, self.dof_u = v3(n, nd), v3(n, nd)
         mc, mr = max_contacts, self.max_rows
         self.n_contacts = ti.field(ti.i32, n)
@@ -236,7 +248,7 @@ class StateFields:
         self.mass_matrix = ti.field(F, (n, nd, nd))
         self.chol = ti.field(F, (n, nd, nd))
         self.qfrc_bias = ti.field(F, (n, 1, nd))
-        self.tmp = ti.field(F, (n, 1, nd))
+        self.free_rhs = ti.field(F, (n, 1, nd))
         self.free_idx = ti.field(ti.i32, (n, nd))
         self.n_free = ti.field(ti.i32, n)
         self.vstart = ti.field(F, (n, 1, nd))
@@ -251,7 +263,7 @@ class StateFields:
         self.row_lam = ti.field(F, (n, mr))
         self.row_lam_new = ti.field(F, (n, mr))
         self.row_act = ti.field(ti.i32, (n, mr))
-        self.hmat = ti.field(F, (n, nd, nd))
+        self.direct_matrix = ti.field(F, (n, nd, nd))
         self.row_kind, self.row_slot = ti.field(ti.i32, (n, mr)), ti.field(ti.i32, (n, mr))
 
 
@@ -334,7 +346,7 @@ def kernel_clear(state: ti.template()):
             state.joint_target_vel[i_e, i_j] = 0.0
             state.joint_torque[i_e, i_j] = 0.0
             state.joint_applied[i_e, i_j] = 0.0
-            state.motor_mode[i_e, i_j] = 0
+            state.motor_mode[i_e, i_j] = MODE_HOLD
             state.motor_lambda[i_e, i_j] = 0.0
             state.limit_lambda[i_e, i_j, 0] = 0.0
             state.limit_lambda[i_e, i_j, 1] = 0.0
@@ -358,7 +370,8 @@ class BipedSim:
             (a profile along x; the bipeds start on the plane under x = 0).
         friction: Coulomb coefficient mu; the default FRICTION_MAX means "no slipping".
         gravity: m/s^2 along world z (the paper: -9.81).
-        n_iter: PGS sweeps per step. beta, slop, cfm: see physics/solver.py.
+        n_iter: PGS sweeps of a step the direct solve does not settle. beta, slop,
+            cfm: see physics/solver.py.
         max_contacts: active contacts per biped; more sets errno 4 for that biped.
 
     All getters return NumPy arrays with the biped index first.

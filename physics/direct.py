@@ -6,8 +6,9 @@ lever 60 times longer than the normal impulses that resist it. A few tenths of a
 of creep per 5 s remained after 20 sweeps. So before the sweeps we try the exact
 answer: rows whose impulse was positive last step (and the friction rows of such
 contacts) are taken as equalities J v = b, softened by a tiny compliance eps_r, which
-turns the problem into one SPD system on the free DoFs only (6 while every motor
-holds):
+turns the problem into one SPD system on the free DoFs only. physics/solver.py calls
+this only while every motor holds, so those are the base's 6 DoFs and no motor row
+exists (the motor rows' box handling below is never reached from there):
 
     (M_FF + sum_r J_rF^T J_rF / eps_r) v_F = M_FF v0_F + sum_r J_rF^T (b_r - J_rP v_P) / eps_r
     lambda_r = (b_r - J_r v) / eps_r
@@ -69,8 +70,8 @@ def func_equality_solve(model: ti.template(), state: ti.template(), i_e, n_rows)
             m_ij = state.mass_matrix[i_e, i, j]
             rhs += m_ij * state.vstart[i_e, 0, j]
             if b <= a:
-                state.hmat[i_e, a, b] = m_ij
-        state.tmp[i_e, 0, a] = rhs
+                state.direct_matrix[i_e, a, b] = m_ij
+        state.free_rhs[i_e, 0, a] = rhs
     n_active = 0
     for r in range(n_rows):
         act = state.row_act[i_e, r]
@@ -80,7 +81,9 @@ def func_equality_solve(model: ti.template(), state: ti.template(), i_e, n_rows)
             if act == ACT_AT_HI:
                 lam_fixed = state.row_hi[i_e, r]
             for a in range(nf):
-                state.tmp[i_e, 0, a] += lam_fixed * state.row_jac[i_e, r, state.free_idx[i_e, a]]
+                state.free_rhs[i_e, 0, a] += (
+                    lam_fixed * state.row_jac[i_e, r, state.free_idx[i_e, a]]
+                )
             n_active += 1
         elif func_row_active(state, i_e, r) == 1:
             n_active += 1
@@ -94,20 +97,22 @@ def func_equality_solve(model: ti.template(), state: ti.template(), i_e, n_rows)
                 )
             for a in range(nf):
                 ja = w * state.row_jac[i_e, r, state.free_idx[i_e, a]]
-                state.tmp[i_e, 0, a] += ja * jb
+                state.free_rhs[i_e, 0, a] += ja * jb
                 for b in range(a + 1):
-                    state.hmat[i_e, a, b] += ja * state.row_jac[i_e, r, state.free_idx[i_e, b]]
+                    state.direct_matrix[i_e, a, b] += (
+                        ja * state.row_jac[i_e, r, state.free_idx[i_e, b]]
+                    )
     v = ti.Vector.zero(F, nd)
     for k in ti.static(range(nd)):
         v[k] = state.vstart[i_e, 0, k]
     if n_active > 0:
-        func_cholesky(state, state.hmat, i_e, nf)
-        func_cholesky_solve(state, i_e, state.tmp, 0, nf)
+        func_cholesky(state, state.direct_matrix, i_e, nf)
+        func_cholesky_solve(state, i_e, state.free_rhs, 0, nf)
         for a in range(nf):
             i = state.free_idx[i_e, a]
             for k in ti.static(range(nd)):
                 if k == i:
-                    v[k] = state.tmp[i_e, 0, a]
+                    v[k] = state.free_rhs[i_e, 0, a]
     return v, n_active
 
 

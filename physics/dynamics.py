@@ -38,26 +38,27 @@ def func_rot_inertia_origin(m, c, inert_c):
 def func_mass_matrix(model: ti.template(), state: ti.template(), i_e):
     """Joint-space mass matrix into state.mass_matrix[i_e, i, j] (kg, kg m, kg m^2).
 
-    Uses state.ci_m / ci_h / ci_rot [i_e, i_b] for the composite inertias.
+    Uses state.subtree_mass / subtree_first_moment / subtree_inertia [i_e, i_b] for
+    the composite inertias.
     """
     for i_b in range(model.n_bodies):
         m = model.body_mass[i_b] * state.body_mass_scale[i_e, i_b]
         c = state.xcom[i_e, i_b]
-        state.ci_m[i_e, i_b] = m
-        state.ci_h[i_e, i_b] = m * c
-        state.ci_rot[i_e, i_b] = func_rot_inertia_origin(m, c, state.xinert[i_e, i_b])
+        state.subtree_mass[i_e, i_b] = m
+        state.subtree_first_moment[i_e, i_b] = m * c
+        state.subtree_inertia[i_e, i_b] = func_rot_inertia_origin(m, c, state.xinert[i_e, i_b])
     for k in range(model.n_bodies - 1):
         i_b = model.n_bodies - 1 - k
         par = model.body_parent_f[i_b]
-        state.ci_m[i_e, par] += state.ci_m[i_e, i_b]
-        state.ci_h[i_e, par] += state.ci_h[i_e, i_b]
-        state.ci_rot[i_e, par] += state.ci_rot[i_e, i_b]
+        state.subtree_mass[i_e, par] += state.subtree_mass[i_e, i_b]
+        state.subtree_first_moment[i_e, par] += state.subtree_first_moment[i_e, i_b]
+        state.subtree_inertia[i_e, par] += state.subtree_inertia[i_e, i_b]
     for i in range(model.n_dofs):
         i_b = model.dof_body_f[i]
         n, f = func_spatial_inertia_apply(
-            state.ci_m[i_e, i_b],
-            state.ci_h[i_e, i_b],
-            state.ci_rot[i_e, i_b],
+            state.subtree_mass[i_e, i_b],
+            state.subtree_first_moment[i_e, i_b],
+            state.subtree_inertia[i_e, i_b],
             state.dof_a[i_e, i],
             state.dof_u[i_e, i],
         )
@@ -127,7 +128,7 @@ def func_bias_forces(model: ti.template(), state: ti.template(), i_e, gravity):
     Args:
         gravity: vec3, m/s^2 (world).
     Reads the body twists (func_body_twists); uses state.acc_w/acc_v and
-    state.frc_n/frc_f [i_e, i_b] as scratch.
+    state.subtree_bias_torque/subtree_bias_force [i_e, i_b] as scratch.
     """
     nbd = ti.static(model.n_base_dofs)
     for i_b in range(model.n_bodies):
@@ -157,18 +158,18 @@ def func_bias_forces(model: ti.template(), state: ti.template(), i_e, gravity):
         n_a, f_a = func_spatial_inertia_apply(m, h, rot_o, aw, av)
         n_v, f_v = func_spatial_inertia_apply(m, h, rot_o, w, v)
         n_x, f_x = func_force_cross(w, v, n_v, f_v)
-        state.frc_n[i_e, i_b] = n_a + n_x
-        state.frc_f[i_e, i_b] = f_a + f_x
+        state.subtree_bias_torque[i_e, i_b] = n_a + n_x
+        state.subtree_bias_force[i_e, i_b] = f_a + f_x
     for k in range(model.n_bodies - 1):
         i_b = model.n_bodies - 1 - k
         par = model.body_parent_f[i_b]
-        state.frc_n[i_e, par] += state.frc_n[i_e, i_b]
-        state.frc_f[i_e, par] += state.frc_f[i_e, i_b]
+        state.subtree_bias_torque[i_e, par] += state.subtree_bias_torque[i_e, i_b]
+        state.subtree_bias_force[i_e, par] += state.subtree_bias_force[i_e, i_b]
     for i in range(model.n_dofs):
         i_b = model.dof_body_f[i]
-        state.qfrc_bias[i_e, 0, i] = state.dof_a[i_e, i].dot(state.frc_n[i_e, i_b]) + state.dof_u[
-            i_e, i
-        ].dot(state.frc_f[i_e, i_b])
+        state.qfrc_bias[i_e, 0, i] = state.dof_a[i_e, i].dot(
+            state.subtree_bias_torque[i_e, i_b]
+        ) + state.dof_u[i_e, i].dot(state.subtree_bias_force[i_e, i_b])
     # Applied hinge torques (state.joint_applied, N m) enter as negative bias: M qacc = -bias.
     for i_j in range(model.n_joints):
         state.qfrc_bias[i_e, 0, ti.static(model.n_base_dofs) + i_j] -= state.joint_applied[i_e, i_j]

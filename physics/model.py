@@ -144,23 +144,6 @@ class BipedModel:
             rot[b] = rot[p] @ r_local
         return pos, rot
 
-    def geom_world_points(self, base_pos, base_quat, joint_q):
-        """Lowest-relevant surface sample points of every geom in the world, (k, 3) m.
-
-        Box corners, cylinder end-rim points (8 per rim), capsule end-sphere bottoms and
-        sphere centres offset by their radius downwards (only exact for z up). Used to
-        place a model on the ground.
-        """
-        pos, rot = self.body_world_poses(base_pos, base_quat, joint_q)
-        pts = []
-        for g in range(self.n_geoms):
-            b = self.geom_body[g]
-            for p_local, radius in geom_sample_points(
-                self.geom_type[g], self.geom_pos[g], self.geom_quat[g], self.geom_size[g]
-            ):
-                pts.append(pos[b] + rot[b] @ p_local - np.array([0.0, 0.0, radius]))
-        return np.array(pts)
-
     def standing_pose(self, slope_deg: float = 0.0, joint_offset=None):
         """A pose with the model resting on the ground plane, touching it (z up).
 

@@ -5,21 +5,40 @@ One step of biped i_e (semi-implicit Euler, velocity-level constraints):
     func_forward_kinematics -> func_contacts -> func_mass_matrix (+ bias forces)
     -> func_solve_constraints -> func_integrate
 
-The constraint pass is projected Gauss-Seidel (sequential impulses) in joint space, as
-ODE's quickstep but on reduced coordinates, so no joint ever drifts apart and the
-130:1 thigh/foot mass ratio only enters through the joint-space mass matrix. Each row
-r has a Jacobian J_r (n_dofs), W_r = M^-1 J_r^T (from the Cholesky factor), bounds and
-a target velocity b_r; one update is
+The constraints are solved in joint space, on reduced coordinates, so no joint ever
+drifts apart and the 130:1 thigh/foot mass ratio only enters through the joint-space
+mass matrix. func_solve_constraints runs up to MOTOR_ROUNDS active-set rounds over the
+motors (ODE's velocity motor: a target rate, |torque| <= max_torque):
+
+1. A motor that holds (MODE_HOLD) is solved exactly: its DoF takes its target rate and
+   leaves the system (func_masked_system). The free DoFs F (the base and the joints
+   whose motor is saturated, MODE_SAT, or off, MODE_OFF) remain, with the block M_FF.
+2. Rows on the free DoFs (func_build_rows), in this order: the saturated motors (J = e_j,
+   b = target rate, |lambda| <= max_torque dt); the limits of the joints not held
+   (unilateral, speculative within LIMIT_MARGIN); the contacts: a normal row
+   (lambda >= 0) along the normal of the ground plane it touches, then two friction rows
+   along that plane's tangents (up its slope, +y), |lambda_t| <= mu lambda_n (a
+   friction pyramid).
+3. The rows are solved directly (physics/direct.py, func_direct_solve) when every motor
+   holds, so that the free DoFs are the base's alone: the rows active last step are
+   taken as softened equalities, one SPD system with active-set rounds; its answer
+   stands when the active set settles with every impulse within its bounds. Otherwise
+   projected Gauss-Seidel solves them (func_pgs: params.n_iter sweeps, config
+   physics.iterations): in every round where a motor is saturated or off (every step of
+   a biped whose motors are off, e.g. coupling.mapping = "spring"), and where the
+   direct solve did not settle (PGS then starts from its impulses, clipped to their
+   bounds). PGS is sequential impulses, as ODE's quickstep: with W_r = M_FF^-1 J_r^T
+   (from the Cholesky factor, 0 on the held DoFs) and target velocity b_r, one update
+   of row r is
 
     lambda_r <- clamp(lambda_r + (b_r - J_r v) / (J_r W_r + cfm), lo_r, hi_r)
     v        <- v + W_r * delta lambda_r
 
-Rows, solved in this order (the last ones win where rows fight):
-- motors (ODE's velocity motor): J = e_j, b = target rate, |lambda| <= max_torque dt;
-- joint limits (unilateral), speculative within LIMIT_MARGIN;
-- contacts: a normal row (lambda >= 0) along the normal of the ground plane it touches,
-  then two friction rows along that plane's tangents (up its slope, +y),
-  |lambda_t| <= mu lambda_n (a friction pyramid).
+   in the rows' order above (the last ones win where rows fight).
+4. A held motor whose impulse leaves its bounds becomes a bounded row (MODE_SAT) and
+   the next round solves the step again (func_update_motor_modes); the modes persist
+   across steps, so one round is usual.
+
 Penetration (and limit overshoot) is corrected softly: the normal row asks for a
 separating velocity beta * (depth - slop) / dt (Baumgarte). Impulses are warm-started
 from the previous step (contacts by candidate point, motors and limits by joint).
@@ -148,12 +167,12 @@ def func_solve_free(
     """
     nf = state.n_free[i_e]
     for a in range(nf):
-        state.tmp[i_e, 0, a] = src[i_e, src_r, state.free_idx[i_e, a]]
-    func_cholesky_solve(state, i_e, state.tmp, 0, nf)
+        state.free_rhs[i_e, 0, a] = src[i_e, src_r, state.free_idx[i_e, a]]
+    func_cholesky_solve(state, i_e, state.free_rhs, 0, nf)
     for k in range(nd):
         dst[i_e, dst_r, k] = 0.0
     for a in range(nf):
-        dst[i_e, dst_r, state.free_idx[i_e, a]] = state.tmp[i_e, 0, a]
+        dst[i_e, dst_r, state.free_idx[i_e, a]] = state.free_rhs[i_e, 0, a]
 
 
 @ti.func
@@ -164,7 +183,7 @@ def func_masked_system(model: ti.template(), state: ti.template(), params: ti.te
     saturated or switched-off joints; a saturated motor is a bounded row) follow from
         M_FF dv_F = -dt C_F - M_FP dv_P.
     Writes state.dof_free, free_idx / n_free, the factor of M_FF (state.chol) and
-    state.vstart = qvel + dv (the PGS start).
+    state.vstart = qvel + dv (where the direct solve and PGS start).
     """
     nd = ti.static(model.n_dofs)
     nbd = ti.static(model.n_base_dofs)
@@ -356,12 +375,14 @@ def func_update_motor_modes(
 
 @ti.func
 def func_solve_constraints(model: ti.template(), state: ti.template(), params: ti.template(), i_e):
-    """Motors by an active set, limits and contacts by PGS; returns the new qvel (local).
+    """Motors by an active set, limits and contacts by the direct solve or PGS; returns
+    the new qvel (local).
 
     Needs state.mass_matrix and state.qfrc_bias (C). Up to MOTOR_ROUNDS
-    rounds: hold the unsaturated motors exactly (func_masked_system), PGS the remaining
-    rows in the free DoFs, then update which motors saturate. The modes persist across
-    steps, so a round usually suffices. Stores impulses for warm starting.
+    rounds: hold the unsaturated motors exactly (func_masked_system), solve the
+    remaining rows in the free DoFs (directly while every motor holds and the direct
+    solve settles, else by PGS), then update which motors saturate. The modes persist
+    across steps, so a round usually suffices. Stores impulses for warm starting.
     """
     nd = ti.static(model.n_dofs)
     func_motor_setup(model, state, params, i_e)

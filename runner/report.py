@@ -60,9 +60,10 @@ class Run:
         return shlex.join(argv) if argv else "(unknown)"
 
     @property
-    def variant(self) -> list[str]:
-        """The ``--set`` overrides of its command that change the model, not only the size
-        of the search (runs, population, generations): such a run is a variant."""
+    def setup_changes(self) -> list[str]:
+        """Its profile and the ``--set`` overrides of its command that change the model,
+        not only the size of the search (runs, population, generations): a run with any
+        changes the paper's setup, and the report labels it a variant."""
         ignored = SIZE_KEYS | NEUTRAL_KEYS | {"experiment.profile"}
         out = [f"{k}={v}" for k, v in self.overrides if k not in ignored]
         profile = self.profile
@@ -628,12 +629,12 @@ def build(
 
 def _title(f: Finding) -> str:
     """The claim, and the overrides of a variant run (one that changes the paper's setup)."""
-    variant = f.run.variant if f.run else []
-    return f.claim + (" — variant: " + ", ".join(f"`{v}`" for v in variant) if variant else "")
+    changes = f.run.setup_changes if f.run else []
+    return f.claim + (" — variant: " + ", ".join(f"`{v}`" for v in changes) if changes else "")
 
 
 def _section(f: Finding, command: str) -> str:
-    variant = f.run.variant if f.run else []
+    changes = f.run.setup_changes if f.run else []
     out = ["", f"### {_title(f)}", ""]
     if f.run is None:
         out.append(
@@ -656,7 +657,7 @@ def _section(f: Finding, command: str) -> str:
                 else " This run changes the paper's setup (the variant above): read it as a "
                 "diagnosis, not as the paper's experiment."
             )
-            if variant
+            if changes
             else ""
         ),
         f"- **Run**: `{f.run.path}` ({f.run.kind}, status {status}"
@@ -675,8 +676,8 @@ def _newer_text(f: Finding, later: list[Run], given: set[Path]) -> str:
     for r in later:
         when = r.manifest.get("finished")
         about = [f"finished {when}"] if when else []
-        if r.variant:
-            about.append("variant: " + ", ".join(f"`{v}`" for v in r.variant))
+        if r.setup_changes:
+            about.append("variant: " + ", ".join(f"`{v}`" for v in r.setup_changes))
         about.append("in this report" if r.path in given else "not in this report")
         items.append(f"`{r.path}` ({', '.join(about)}; made by `{r.command}`)")
     if f.run is None:

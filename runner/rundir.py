@@ -145,9 +145,6 @@ class RunDir:
         text = json.dumps(to_jsonable(obj), sort_keys=True, indent=2, allow_nan=False)
         return self.write_text(name, text + "\n")
 
-    def read_json(self, name: str | Path) -> Any:
-        return json.loads((self.path / name).read_text(encoding="utf-8"))
-
     def write_npz(self, name: str | Path, **arrays: Any) -> Path:
         """Write arrays to ``.npz`` (uncompressed). Object arrays are refused,
         so the file never needs ``allow_pickle`` to be read."""

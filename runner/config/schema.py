@@ -150,14 +150,6 @@ class CTRNN:
         """coef at the episode's start (and of the network-only studies)."""
         return self.schedule.values[0]
 
-    @property
-    def tau_min(self) -> float:
-        return self.tau_range[0]
-
-    @property
-    def tau_max(self) -> float:
-        return self.tau_range[1]
-
 
 @dataclass(frozen=True)
 class Evolution:

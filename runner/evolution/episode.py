@@ -188,32 +188,37 @@ class EpisodeSettings:
         ``[physics]`` and ``[sensors]`` tables for the body ``model``."""
         from ctrnn.settings import RULE_CODES
 
-        c, k, f, p, z = cfg.ctrnn, cfg.coupling, cfg.fitness, cfg.physics, cfg.sensors
+        net, coupling, fitness = cfg.ctrnn, cfg.coupling, cfg.fitness
+        physics, sensors = cfg.physics, cfg.sensors
         names = list(model.body_name)
         foot = {side: names.index(f"{side}_foot") if f"{side}_foot" in names else -1
                 for side in ("left", "right")}  # fmt: skip
-        s = c.schedule
+        schedule = net.schedule
         return dict(
-            n_warmup=f.warmup_steps,
-            n_steps=steps(f.episode, p.dt),
-            net_steps=c.net_steps,
-            dt_net=c.dt,
-            coef=([t / p.dt for t in s.times], s.values, s.interpolation == "linear"),
-            bias_limit=c.bias_range if c.clip_bias else 0.0,
-            noise_std=float(np.sqrt(c.noise_variance)),
-            rule=RULE_CODES[c.adaptation],
+            n_warmup=fitness.warmup_steps,
+            n_steps=steps(fitness.episode, physics.dt),
+            net_steps=net.net_steps,
+            dt_net=net.dt,
+            coef=(
+                [t / physics.dt for t in schedule.times],
+                schedule.values,
+                schedule.interpolation == "linear",
+            ),
+            bias_limit=net.bias_range if net.clip_bias else 0.0,
+            noise_std=float(np.sqrt(net.noise_variance)),
+            rule=RULE_CODES[net.adaptation],
             seed=int(cfg.experiment.seed) % 2**32,
-            mapping=MAPPING_CODES[k.mapping],
-            vmax=k.max_velocity,
-            gain=k.gain,
-            stiffness=k.stiffness,
-            damping=k.damping,
-            max_torque=p.motor_max_torque,
-            height_lo=f.height_lo,
-            height_hi=f.height_hi,
-            height_ref=HEIGHT_CODES[f.height_of],
-            sensing=int(z.acts),
-            sensor_scale=z.scale_vector(),
+            mapping=MAPPING_CODES[coupling.mapping],
+            vmax=coupling.max_velocity,
+            gain=coupling.gain,
+            stiffness=coupling.stiffness,
+            damping=coupling.damping,
+            max_torque=physics.motor_max_torque,
+            height_lo=fitness.height_lo,
+            height_hi=fitness.height_hi,
+            height_ref=HEIGHT_CODES[fitness.height_of],
+            sensing=int(sensors.acts),
+            sensor_scale=sensors.scale_vector(),
             foot_left=foot["left"],
             foot_right=foot["right"],
         )
@@ -242,7 +247,12 @@ def func_height_point(state: ti.template(), i_e, com, height_ref):
 
 @ti.func
 def func_joint_command(
-    model: ti.template(), state: ti.template(), i_e, out, es: ti.template(), ep: ti.template()
+    model: ti.template(),
+    state: ti.template(),
+    i_e,
+    out,
+    settings: ti.template(),
+    episode: ti.template(),
 ):
     """Joint commands from neuron outputs ``out`` (ti.Vector(n), in (0, 1)).
 
@@ -253,8 +263,8 @@ def func_joint_command(
     angle, torque = clamp(stiffness (target - q) - damping qdot, +-max_torque times the
     trial's motor factor) (Sect. 5: "simulated as torsional springs").
     """
-    mapping = es.mapping[None]
-    vmax = es.vmax[None]
+    mapping = settings.mapping[None]
+    vmax = settings.vmax[None]
     nbd = ti.static(model.n_base_dofs)
     for i_j in ti.static(range(model.n_joints)):
         o = ti.cast(out[i_j], ti.f64)
@@ -266,10 +276,13 @@ def func_joint_command(
             if mapping == MAPPING_SERVO_STAND:
                 target = lo * (1.0 - 2.0 * o) if o < 0.5 else hi * (2.0 * o - 1.0)
             error = target - state.joint_q[i_e, i_j]
-            rate = ti.math.clamp(es.gain[None] * error, -vmax, vmax)
+            rate = ti.math.clamp(settings.gain[None] * error, -vmax, vmax)
             if mapping == MAPPING_SPRING:
-                bound = es.max_torque[None] * ep.motor_scale[i_e, i_j]
-                torque = es.stiffness[None] * error - es.damping[None] * state.qvel[i_e, nbd + i_j]
+                bound = settings.max_torque[None] * episode.motor_scale[i_e, i_j]
+                torque = (
+                    settings.stiffness[None] * error
+                    - settings.damping[None] * state.qvel[i_e, nbd + i_j]
+                )
                 state.joint_applied[i_e, i_j] = ti.math.clamp(torque, -bound, bound)
                 state.joint_max_torque[i_e, i_j] = 0.0
                 rate = 0.0
@@ -277,27 +290,29 @@ def func_joint_command(
 
 
 @ti.func
-def func_coef_at(es: ti.template(), t):
-    """(coef, segment) at physics step ``t`` (f32) of the schedule in ``es``: Eq. 4's
+def func_coef_at(settings: ti.template(), t):
+    """(coef, segment) at physics step ``t`` (f32) of the schedule in ``settings``: Eq. 4's
     coef is the first value before the first knot, the last after the last, and between
     knots the earlier value (step) or the straight line between the two (linear); the
     segment is the last knot at or before ``t`` (0 before the first)."""
-    coef = es.coef_values[0]
+    coef = settings.coef_values[0]
     segment = 0
-    for k in range(1, es.coef_knots[None]):
-        t0 = es.coef_times[k - 1]
-        t1 = es.coef_times[k]
+    for k in range(1, settings.coef_knots[None]):
+        t0 = settings.coef_times[k - 1]
+        t1 = settings.coef_times[k]
         if t >= t1:
-            coef = es.coef_values[k]
+            coef = settings.coef_values[k]
             segment = k
-        elif t >= t0 and es.coef_linear[None] != 0:
-            v0 = es.coef_values[k - 1]
-            coef = v0 + (es.coef_values[k] - v0) * ((t - t0) / (t1 - t0))
+        elif t >= t0 and settings.coef_linear[None] != 0:
+            v0 = settings.coef_values[k - 1]
+            coef = v0 + (settings.coef_values[k] - v0) * ((t - t0) / (t1 - t0))
     return coef, segment
 
 
 @ti.func
-def func_sensors(model: ti.template(), state: ti.template(), params: ti.template(), i_e, com, es):
+def func_sensors(
+    model: ti.template(), state: ti.template(), params: ti.template(), i_e, com, settings
+):
     """(readings, slope): biped i_e's sensor readings in ``SENSORS`` order, each times its
     ``sensor_scale`` (ti.Vector(MAX_SENSORS), f32), and the raw slope (rad), from its state
     after the last physics step: the left and right foot in contact (1 when the foot has
@@ -308,9 +323,9 @@ def func_sensors(model: ti.template(), state: ti.template(), params: ti.template
     right = 0.0
     for i_c in range(state.n_contacts[i_e]):
         i_b = model.cand_body[state.contact_cand[i_e, i_c]]
-        if i_b == es.foot_left[None]:
+        if i_b == settings.foot_left[None]:
             left = 1.0
-        elif i_b == es.foot_right[None]:
+        elif i_b == settings.foot_right[None]:
             right = 1.0
     rot = state.xrot[i_e, 0]
     pitch = ti.atan2(rot[0, 2], rot[2, 2])
@@ -328,26 +343,28 @@ def func_sensors(model: ti.template(), state: ti.template(), params: ti.template
     }  # fmt: skip
     sensed = ti.Vector([reading[name] for name in ti.static(SENSORS)], ti.f32)
     for k in ti.static(range(MAX_SENSORS)):
-        sensed[k] *= es.sensor_scale[k]
+        sensed[k] *= settings.sensor_scale[k]
     return sensed, slope
 
 
 @ti.func
-def func_step_settings(es: ti.template(), adapt):
+def func_step_settings(settings: ti.template(), adapt):
     """The ``ctrnn.kernels.StepSettings`` of a network (``adapt``: its variant adapts), at
     coef 0: the episode sets the coef of each step (its schedule)."""
     return ctrnn_kernels.StepSettings(
-        coef=0.0, bias_limit=es.bias_limit[None], noise_std=es.noise_std[None], adapt=adapt,
-        rule=es.rule[None], seed=es.seed[None],
+        coef=0.0, bias_limit=settings.bias_limit[None], noise_std=settings.noise_std[None],
+        adapt=adapt, rule=settings.rule[None], seed=settings.seed[None],
     )  # fmt: skip
 
 
 @ti.func
-def func_network_steps(y, bias, weight, rate, inp, es: ti.template(), settings, net_id, step0):
-    """``es.net_steps`` CTRNN steps (numbered step0 ...) on register values."""
-    for k in range(es.net_steps[None]):
+def func_network_steps(
+    y, bias, weight, rate, inp, settings: ti.template(), step_settings, net_id, step0
+):
+    """``settings.net_steps`` CTRNN steps (numbered step0 ...) on register values."""
+    for k in range(settings.net_steps[None]):
         step = ti.cast(step0 + k, ti.u32)
-        y, bias = ctrnn_kernels.func_step(y, bias, weight, rate, inp, settings, net_id, step)
+        y, bias = ctrnn_kernels.func_step(y, bias, weight, rate, inp, step_settings, net_id, step)
     return y, bias
 
 
@@ -357,8 +374,8 @@ def kernel_episode(
     state: ti.template(),
     params: ti.template(),
     net: ti.template(),
-    ep: ti.template(),
-    es: ti.template(),
+    episode: ti.template(),
+    settings: ti.template(),
     n_envs: ti.i32,
     begin: ti.i32,
     t_begin: ti.i32,
@@ -367,63 +384,73 @@ def kernel_episode(
     """Physics steps t_begin .. t_end-1 of bipeds 0 .. n_envs-1 (see the module docstring).
 
     With begin = 1 the launch first runs the warm-up and records the initial pose; other
-    launches continue from the state left in the fields. Results in ``ep``.
+    launches continue from the state left in the fields. Results in ``episode``.
     """
     for i_e in range(n_envs):
-        y, bias, weight, rate, inp = ctrnn_kernels.func_load_network(net, i_e, es.dt_net[None])
-        settings = func_step_settings(es, ep.adapt[i_e])
+        y, bias, weight, rate, inp = ctrnn_kernels.func_load_network(
+            net, i_e, settings.dt_net[None]
+        )
+        step_settings = func_step_settings(settings, episode.adapt[i_e])
         net_id = net.net_id[i_e]
-        n_warmup = es.n_warmup[None]
-        net_steps = es.net_steps[None]
-        height_ref = es.height_ref[None]
+        n_warmup = settings.n_warmup[None]
+        net_steps = settings.net_steps[None]
+        height_ref = settings.height_ref[None]
         forward = params.plane_tangent1[0]
-        sensing = es.sensing[None]
-        gain = ep.coef_gain[i_e]
+        sensing = settings.sensing[None]
+        gain = episode.coef_gain[i_e]
         if begin != 0:
-            coef0, _ = func_coef_at(es, 0.0)
-            settings.coef = coef0
+            coef0, _ = func_coef_at(settings, 0.0)
+            step_settings.coef = coef0
             for t in range(n_warmup):
                 step = ti.cast(t, ti.u32)
                 y, bias = ctrnn_kernels.func_step(
-                    y, bias, weight, rate, inp, settings, net_id, step
+                    y, bias, weight, rate, inp, step_settings, net_id, step
                 )
             func_forward_kinematics(model, state, i_e)
             com0 = func_com(model, state, i_e)
             h_point = func_height_point(state, i_e, com0, height_ref)
-            ep.height0[i_e], _ = func_ground_separation(params, h_point)
-            ep.forward0[i_e] = com0.dot(forward)
-            ep.distance[i_e] = 0.0
+            episode.height0[i_e], _ = func_ground_separation(params, h_point)
+            episode.forward0[i_e] = com0.dot(forward)
+            episode.distance[i_e] = 0.0
             for k in range(MAX_KNOTS):
-                ep.segment_distance[i_e, k] = 0.0
-            ep.ended[i_e] = END_TIME
-            ep.steps[i_e] = 0
-        h0 = ep.height0[i_e]
-        x0 = ep.forward0[i_e]
-        distance = ep.distance[i_e]
-        ended = ep.ended[i_e]
-        n_done = ep.steps[i_e]
+                episode.segment_distance[i_e, k] = 0.0
+            episode.ended[i_e] = END_TIME
+            episode.steps[i_e] = 0
+        h0 = episode.height0[i_e]
+        x0 = episode.forward0[i_e]
+        distance = episode.distance[i_e]
+        ended = episode.ended[i_e]
+        n_done = episode.steps[i_e]
         for t in range(t_begin, t_end):
             if ended != END_TIME:
                 break
-            coef, segment = func_coef_at(es, ti.cast(t, ti.f32))
+            coef, segment = func_coef_at(settings, ti.cast(t, ti.f32))
             if sensing != 0:
                 com = func_com(model, state, i_e)
-                sensed, slope = func_sensors(model, state, params, i_e, com, es)
+                sensed, slope = func_sensors(model, state, params, i_e, com, settings)
                 for i_n in ti.static(range(net.n_neurons)):
                     inp[i_n] = 0.0
                     for k in ti.static(range(MAX_SENSORS)):
-                        inp[i_n] += ep.sensor_weight[i_e, i_n, k] * sensed[k]
+                        inp[i_n] += episode.sensor_weight[i_e, i_n, k] * sensed[k]
                 coef = ti.max(coef + gain * ti.cast(slope, ti.f32), 0.0)
-            settings.coef = coef
+            step_settings.coef = coef
             y, bias = func_network_steps(
-                y, bias, weight, rate, inp, es, settings, net_id, n_warmup + t * net_steps
+                y,
+                bias,
+                weight,
+                rate,
+                inp,
+                settings,
+                step_settings,
+                net_id,
+                n_warmup + t * net_steps,
             )
             out = ctrnn_kernels.func_sigmoid(y + bias)
-            func_joint_command(model, state, i_e, out, es, ep)
+            func_joint_command(model, state, i_e, out, settings, episode)
             if ti.static(model.n_base_dofs == 6):
-                if t == ep.push_step[i_e]:  # the push: a velocity change of the whole body
+                if t == episode.push_step[i_e]:  # the push: a velocity change of the whole body
                     for k in ti.static(range(3)):
-                        state.qvel[i_e, k] += ep.push_dv[i_e][k]
+                        state.qvel[i_e, k] += episode.push_dv[i_e][k]
             physics_step(model, state, params, i_e)
             n_done += 1
             if state.errno[i_e] != 0:
@@ -433,14 +460,14 @@ def kernel_episode(
                 com = func_com(model, state, i_e)
                 h_point = func_height_point(state, i_e, com, height_ref)
                 h, _ = func_ground_separation(params, h_point)
-                if h < es.height_lo[None] * h0:
+                if h < settings.height_lo[None] * h0:
                     ended = END_LOW
-                elif h > es.height_hi[None] * h0:
+                elif h > settings.height_hi[None] * h0:
                     ended = END_HIGH
                 else:
                     distance = com.dot(forward) - x0
-            ep.segment_distance[i_e, segment] = distance
+            episode.segment_distance[i_e, segment] = distance
         ctrnn_kernels.func_store_network(net, i_e, y, bias)
-        ep.distance[i_e] = distance
-        ep.ended[i_e] = ended
-        ep.steps[i_e] = n_done
+        episode.distance[i_e] = distance
+        episode.ended[i_e] = ended
+        episode.steps[i_e] = n_done

@@ -85,7 +85,7 @@ class Evaluator:
         self.params = physics_api.SimParams(*self._sim_values(p))
         self.state = physics_api.StateFields(self.model_fields, self.capacity, p.max_contacts)
         self.net = CTRNNFields(self.capacity, self.n_neurons)
-        self.ep = EpisodeFields(self.capacity, self.n_neurons)
+        self.episode = EpisodeFields(self.capacity, self.n_neurons)
         self.settings = EpisodeSettings(**EpisodeSettings.values_from_config(cfg, self.model))
         self.physics_cfg = p
         self.cfg = cfg  # the config of the last configure (read it, never assign it)
@@ -200,13 +200,13 @@ class Evaluator:
         ids = np.zeros(self.capacity, dtype=np.uint32)
         ids[:b] = draws.net_id
         self.net.net_id.from_numpy(ids)
-        self.ep.adapt.from_numpy(self._pad(adapt, 0).astype(np.int32))
+        self.episode.adapt.from_numpy(self._pad(adapt, 0).astype(np.int32))
         if sensor_weight is None:
             sensor_weight = np.zeros((b, n, MAX_SENSORS))
         if coef_gain is None:
             coef_gain = np.zeros(b)
-        self.ep.sensor_weight.from_numpy(self._pad(sensor_weight, 0.0).astype(np.float32))
-        self.ep.coef_gain.from_numpy(self._pad(coef_gain, 0.0).astype(np.float32))
+        self.episode.sensor_weight.from_numpy(self._pad(sensor_weight, 0.0).astype(np.float32))
+        self.episode.coef_gain.from_numpy(self._pad(coef_gain, 0.0).astype(np.float32))
         physics_api.kernel_clear(self.state)
         pad = draws.rows(np.minimum(np.arange(self.capacity), b - 1))  # slots past b: unused
         self.state.base_pos.from_numpy(pad.base_pos)
@@ -216,9 +216,9 @@ class Evaluator:
         self.state.body_mass_scale.from_numpy(pad.mass_scale)
         bound = float(self.physics_cfg.motor_max_torque)
         self.state.joint_max_torque.from_numpy(bound * pad.motor_scale)
-        self.ep.motor_scale.from_numpy(pad.motor_scale)
-        self.ep.push_step.from_numpy(pad.push_step)
-        self.ep.push_dv.from_numpy(pad.push_dv)
+        self.episode.motor_scale.from_numpy(pad.motor_scale)
+        self.episode.push_step.from_numpy(pad.push_step)
+        self.episode.push_dv.from_numpy(pad.push_dv)
 
     def advance(self, t_begin: int, t_end: int, begin: bool | None = None) -> int:
         """Physics steps t_begin .. t_end-1 of the loaded batch, after the warm-up when
@@ -230,7 +230,7 @@ class Evaluator:
             self.state,
             self.params,
             self.net,
-            self.ep,
+            self.episode,
             self.settings,
             self._batch,
             int(begin),
@@ -243,9 +243,9 @@ class Evaluator:
         """The loaded batch's episode results so far (see ``evaluate``)."""
         b = self._batch
         return {
-            "distance": self.ep.distance.to_numpy()[:b],
-            "ended": self.ep.ended.to_numpy()[:b],
-            "steps": self.ep.steps.to_numpy()[:b],
+            "distance": self.episode.distance.to_numpy()[:b],
+            "ended": self.episode.ended.to_numpy()[:b],
+            "steps": self.episode.steps.to_numpy()[:b],
             "errno": self.state.errno.to_numpy()[:b],
-            "segment_distance": self.ep.segment_distance.to_numpy()[:b],
+            "segment_distance": self.episode.segment_distance.to_numpy()[:b],
         }

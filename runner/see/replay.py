@@ -198,8 +198,8 @@ class _FrameBuffers:
 
     def read(self, evaluator) -> None:
         _kernel_frame(
-            evaluator.state, evaluator.net, evaluator.ep, self.pos, self.rot, self.com, self.q,
-            self.cpos, self.count, self.y, self.bias, self.ended, self.steps,
+            evaluator.state, evaluator.net, evaluator.episode, self.pos, self.rot, self.com,
+            self.q, self.cpos, self.count, self.y, self.bias, self.ended, self.steps,
         )  # fmt: skip
 
 
@@ -207,7 +207,7 @@ class _FrameBuffers:
 def _kernel_frame(
     state: ti.template(),
     net: ti.template(),
-    ep: ti.template(),
+    episode: ti.template(),
     pos: ti.types.ndarray(),
     rot: ti.types.ndarray(),
     com: ti.types.ndarray(),
@@ -237,8 +237,8 @@ def _kernel_frame(
         for i_n in range(y.shape[1]):
             y[i_e, i_n] = net.neuron_y[i_e, i_n]
             bias[i_e, i_n] = net.neuron_bias[i_e, i_n]
-        ended[i_e] = ep.ended[i_e]
-        steps[i_e] = ep.steps[i_e]
+        ended[i_e] = episode.ended[i_e]
+        steps[i_e] = episode.steps[i_e]
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:
@@ -314,7 +314,7 @@ def gait_of(cfg, champ: Champion, evaluator, ended: int | None = None, traj=None
     if traj is None:
         traj = frames(cfg, champ, evaluator)
     if ended is None:
-        ended = int(evaluator.ep.ended[0])
+        ended = int(evaluator.episode.ended[0])
     a = cfg.analysis
     out = gait.measure(
         traj,

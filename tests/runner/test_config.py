@@ -23,7 +23,7 @@ def test_minimal_file_gets_defaults_and_name_from_stem(write):
     cfg = load_config(write(HEAD, "fig1_quick.toml"))
     assert cfg.experiment == Experiment("fig1_initial_conditions", "fig1_quick", 0, 0)
     assert cfg.ctrnn == CTRNN()
-    assert cfg.ctrnn.tau_range == (0.5, 5.0) and cfg.ctrnn.tau_max == 5.0
+    assert cfg.ctrnn.tau_range == (0.5, 5.0)
     assert [s.n_neurons for s in cfg.census.settings] == [5, 6]
 
 

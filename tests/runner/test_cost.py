@@ -60,7 +60,7 @@ def test_a_bipeds_bytes_are_those_of_the_evaluators_fields(name):
     evaluator = Evaluator(cfg, 2)
     fields = [
         f
-        for container in (evaluator.state, evaluator.net, evaluator.ep)
+        for container in (evaluator.state, evaluator.net, evaluator.episode)
         for f in vars(container).values()
         if isinstance(f, ti.Field)
     ]

@@ -119,9 +119,9 @@ def test_schedule_at_and_label():
 
 
 @ti.kernel
-def _coef_curve(es: ti.template(), out: ti.template(), segment: ti.template()):
+def _coef_curve(settings: ti.template(), out: ti.template(), segment: ti.template()):
     for t in range(out.shape[0]):
-        c, k = func_coef_at(es, ti.cast(t, ti.f32))
+        c, k = func_coef_at(settings, ti.cast(t, ti.f32))
         out[t] = c
         segment[t] = k
 
@@ -129,16 +129,16 @@ def _coef_curve(es: ti.template(), out: ti.template(), segment: ti.template()):
 @pytest.mark.parametrize("interpolation", ["step", "linear"])
 def test_kernel_coef_is_the_host_rule(interpolation):
     schedule = CoefSchedule((5.0, 20.0, 30.0, 61.0), (0.01, 0.3, 0.05, 0.2), interpolation)
-    es = EpisodeSettings(coef=(schedule.times, schedule.values, interpolation == "linear"))
+    settings = EpisodeSettings(coef=(schedule.times, schedule.values, interpolation == "linear"))
     out, segment = ti.field(ti.f32, 80), ti.field(ti.i32, 80)
-    _coef_curve(es, out, segment)
+    _coef_curve(settings, out, segment)
     expect = [schedule.at(float(t)) for t in range(80)]
     np.testing.assert_allclose(out.to_numpy(), expect, rtol=1e-6, atol=1e-8)
     knots = np.array([0, 20, 30, 61])
     expect_seg = [int((t >= knots[1:]).sum()) for t in range(80)]
     np.testing.assert_array_equal(segment.to_numpy(), expect_seg)
     with pytest.raises(ValueError, match=f"1 to {MAX_KNOTS}"):
-        es.set(coef=([0.0] * (MAX_KNOTS + 1), [0.1] * (MAX_KNOTS + 1), False))
+        settings.set(coef=([0.0] * (MAX_KNOTS + 1), [0.1] * (MAX_KNOTS + 1), False))
 
 
 def test_a_schedule_acts_through_adaptation_only(champions):

@@ -336,15 +336,15 @@ def test_a_run_that_changes_the_setup_is_labelled_a_variant():
     argv = ["cpg", "run", "x.toml", "--set", "evolution.runs=5", "--set",
             "physics.foot_segment_length=0.03", "--set=evolution.generations=3"]  # fmt: skip
     run = report.Run(Path("runs/x"), "paper_evolution", {}, {"argv": argv})
-    assert run.variant == ["physics.foot_segment_length=0.03"]
+    assert run.setup_changes == ["physics.foot_segment_length=0.03"]
     sized = report.Run(Path("runs/y"), "paper_evolution", {}, {"argv": argv[:5]})
-    assert sized.variant == []
+    assert sized.setup_changes == []
     # the manifest's --set data wins over argv; a resumed run's are its first attempt's
     data = [{"key": "physics.foot_segment_length", "value": 0.1}]
     stored = report.Run(Path("runs/z"), "paper_evolution", {}, {"argv": argv, "overrides": data})
-    assert stored.variant == ["physics.foot_segment_length=0.1"]
+    assert stored.setup_changes == ["physics.foot_segment_length=0.1"]
     resumed = {"argv": ["cpg", "resume", "runs/z"], "previous_manifests": [{"overrides": data}]}
-    assert report.Run(Path("runs/z"), "paper_evolution", {}, resumed).variant == [
+    assert report.Run(Path("runs/z"), "paper_evolution", {}, resumed).setup_changes == [
         "physics.foot_segment_length=0.1"
     ]
 
