@@ -67,9 +67,9 @@ def _child(body: str, option: str, cache: str, n: int, threads: int) -> dict:
             **OPTIONS[option])  # fmt: skip
     import tests.bodies  # noqa: F401 (the chain body)
     from runner.config.schema import load_config
+    from runner.evolution.champions import load_champion_file
     from runner.evolution.evaluator import Evaluator
     from runner.evolution.genome import STRATEGIES
-    from runner.see.replay import load_champion_file
 
     rng = np.random.default_rng(0)
     if body in CHAMPIONS:  # every biped walks the whole episode

@@ -15,33 +15,43 @@ Synapse convention (everywhere in this package and for its callers):
     ``theta_i = -weight[i, :].sum() / 2``. Outputs sigma(y + theta) lie in (0, 1).
 
 Modules: ``settings`` (``Settings``, the ``VARIANTS`` registry), ``api`` (``Params``,
-``Record``, ``Result``), ``reference`` (float64 NumPy), ``simulate`` (batched Taichi,
-float32), ``kernels`` (``ti.func``/``ti.kernel`` maths, incl. ``func_step`` for other
+``Record``, ``Result``), ``reference`` (float64 NumPy), ``batched`` (``simulate``: batched
+Taichi, float32), ``kernels`` (``ti.func``/``ti.kernel`` maths, incl. ``func_step`` for other
 kernels), ``fields`` (``CTRNNFields`` container), ``noise`` (counter-based hash noise).
-Importing this package never calls ``ti.init``.
+Importing this package never calls ``ti.init`` and does not import Taichi: its names load
+their module on first use (``ctrnn.settings`` and ``ctrnn.reference`` are NumPy only, so
+the config loader and ``cpg validate`` / ``cpg show`` stay free of Taichi).
 """
 
-from ctrnn.api import FULL_TRAJECTORY, NO_TRAJECTORY, Params, Record, Result, Summary, sigmoid
-from ctrnn.fields import CTRNNFields
-from ctrnn.reference import center_crossing_bias, simulate_reference
-from ctrnn.settings import ADAPTATION_RULES, VARIANTS, Settings, Variant, get_variant
-from ctrnn.simulate import simulate
+import importlib
 
-__all__ = [
-    "ADAPTATION_RULES",
-    "CTRNNFields",
-    "FULL_TRAJECTORY",
-    "NO_TRAJECTORY",
-    "Params",
-    "Record",
-    "Result",
-    "Settings",
-    "Summary",
-    "VARIANTS",
-    "Variant",
-    "center_crossing_bias",
-    "get_variant",
-    "sigmoid",
-    "simulate",
-    "simulate_reference",
-]
+# name -> the module that defines it, imported on first access (PEP 562).
+_EXPORTS = {
+    "FULL_TRAJECTORY": "ctrnn.api",
+    "NO_TRAJECTORY": "ctrnn.api",
+    "Params": "ctrnn.api",
+    "Record": "ctrnn.api",
+    "Result": "ctrnn.api",
+    "Summary": "ctrnn.api",
+    "sigmoid": "ctrnn.api",
+    "CTRNNFields": "ctrnn.fields",
+    "center_crossing_bias": "ctrnn.reference",
+    "simulate_reference": "ctrnn.reference",
+    "ADAPTATION_RULES": "ctrnn.settings",
+    "VARIANTS": "ctrnn.settings",
+    "Settings": "ctrnn.settings",
+    "Variant": "ctrnn.settings",
+    "get_variant": "ctrnn.settings",
+    "simulate": "ctrnn.batched",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ctrnn' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # bound once: later uses skip this function
+    return value

@@ -19,17 +19,18 @@ from physics.contacts import contact_candidates
 from physics.dynamics import func_bias_forces, func_mass_matrix
 from physics.ground import MAX_PLANES, Ground
 from physics.kinematics import F, func_body_twists, func_forward_kinematics
-from physics.model import BUILD_DEFAULTS, BipedModel, quat_to_mat
+from physics.model import BipedModel, quat_to_mat
+from physics.settings import (
+    DEFAULT_BETA,
+    DEFAULT_CFM,
+    DEFAULT_ITERATIONS,
+    DEFAULT_MAX_CONTACTS,
+    DEFAULT_SLOP,
+    FRICTION_MAX,
+    GRAVITY,
+)
 from physics.solver import MODE_HOLD, func_step
 
-FRICTION_MAX = 1e6  # "maximum friction" (ODE's dInfinity): no slipping at any load
-DEFAULT_ITERATIONS = 20  # PGS sweeps per step (measured in docs/physics.md)
-DEFAULT_BETA = 0.2  # Baumgarte factor: fraction of the penetration removed per step
-DEFAULT_SLOP = 5e-4  # m (and rad for limits): penetration left uncorrected, against jitter
-DEFAULT_CFM = 1e-9  # row regularisation (keeps redundant contact rows well posed)
-DEFAULT_MAX_CONTACTS = 64
-GRAVITY = -9.81  # m/s^2 along the world z (Sect. 5)
-DEFAULT_ARMATURE = BUILD_DEFAULTS["joint_armature"]  # kg m^2 per actuated hinge
 ERROR_NAMES = {
     0: "ok",
     1: "NaN in the state",

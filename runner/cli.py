@@ -50,16 +50,8 @@ class _ProfileAction(argparse.Action):
         namespace.set = [*(namespace.set or []), f"experiment.profile={json.dumps(values)}"]
 
 
-def _add_set(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY.PATH=VALUE",
-        help="override a config value, e.g. --set ctrnn.dt=0.05 or "
-        "--set 'ctrnn.tau_range=[0.5, 10]' (a TOML value; a bare word is a string); "
-        "repeatable",
-    )
+def _add_overrides(p: argparse.ArgumentParser) -> None:
+    add_set_argument(p)
     p.add_argument(
         "--profile",
         action=_ProfileAction,
@@ -69,13 +61,37 @@ def _add_set(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _with_set(add_arguments):
+    """``add_arguments`` and then the ``--set`` option."""
+
+    def add(p: argparse.ArgumentParser) -> None:
+        add_arguments(p)
+        add_set_argument(p)
+
+    return add
+
+
+def add_set_argument(p: argparse.ArgumentParser) -> None:
+    """The ``--set KEY.PATH=VALUE`` option (``runner.config.loader.apply_overrides`` reads
+    its values), for ``run``, ``validate``, ``show`` and ``replay``/``champion``."""
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY.PATH=VALUE",
+        help="override a config value, e.g. --set ctrnn.dt=0.05 or "
+        "--set 'ctrnn.tau_range=[0.5, 10]' (a TOML value; a bare word is a string); "
+        "repeatable",
+    )
+
+
 # ---------------------------------------------------------------------------
 # cpg validate
 
 
 def _args_validate(p: argparse.ArgumentParser) -> None:
     p.add_argument("files", nargs="+", metavar="FILE", help="experiment TOML files")
-    _add_set(p)
+    _add_overrides(p)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -94,7 +110,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def _args_show(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE", help="experiment TOML file")
-    _add_set(p)
+    _add_overrides(p)
 
 
 def cmd_show(args: argparse.Namespace) -> int:
@@ -111,7 +127,7 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 def _args_run(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE", help="experiment TOML file (experiments/*.toml)")
-    _add_set(p)
+    _add_overrides(p)
     p.add_argument(
         "--out",
         metavar="DIR",
@@ -232,11 +248,12 @@ COMMANDS: tuple[Command, ...] = (
         "replay",
         "re-simulate a saved champion and record it (.rrd)",
         "Re-run a champion of DIR/champions.npz under DIR/config.toml, or of a champion "
-        "file, with the evaluation kernel (optionally with another mass scale, slope or "
-        "episode length); write its .rrd, trajectory .npz and gait.json (runner/measure/gait.py: "
+        "file, with the evaluation kernel (optionally changed: --set KEY=VALUE as for cpg "
+        "run, or the shorthands --mass-scale, --slope, --seconds); write its .rrd, "
+        "trajectory .npz and gait.json (runner/measure/gait.py: "
         "steps, alternation, gait class). Unchanged, the replayed fitness equals the "
         "recorded one bit for bit.",
-        see._args_replay,
+        _with_set(see._args_replay),
         see.cmd_replay,
     ),
     Command(
@@ -245,7 +262,7 @@ COMMANDS: tuple[Command, ...] = (
         "Write a champion of DIR (as cpg replay selects it) to FILE.toml: DIR/config.toml "
         "resolved, plus a [champion] table with its decoded network and its replayed gait. "
         "cpg replay FILE.toml re-simulates it anywhere.",
-        see._args_champion,
+        _with_set(see._args_champion),
         see.cmd_champion,
     ),
     Command(

@@ -27,11 +27,11 @@ def taichi_cpu(request):
 def _restore(sim) -> None:
     """A shared simulator back to its defaults (dt, flat plane, friction, gravity, sweeps)
     and its standing pose, whatever the test changed (and even when it failed)."""
-    from physics import api
+    from physics import settings
 
     sim.configure(
-        dt=0.01, slope_deg=0.0, friction=api.FRICTION_MAX, gravity=api.GRAVITY,
-        n_iter=api.DEFAULT_ITERATIONS,
+        dt=0.01, slope_deg=0.0, friction=settings.FRICTION_MAX, gravity=settings.GRAVITY,
+        n_iter=settings.DEFAULT_ITERATIONS,
     )  # fmt: skip
     sim.reset()
 

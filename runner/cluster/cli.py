@@ -8,7 +8,6 @@ import contextlib
 import dataclasses
 from collections.abc import Sequence
 
-from runner.cluster import client as cluster
 from runner.config.schema_execution import SCHEDULER_FORMS, parse_scheduler, with_execution
 
 FLAG = "--scheduler"
@@ -27,6 +26,8 @@ def add_argument(p: argparse.ArgumentParser) -> None:
 
 def with_scheduler(cfg, scheduler: str):
     """``cfg`` with ``execution.scheduler`` replaced (ClusterError for a bad value)."""
+    from runner.cluster import client as cluster  # (the client imports Taichi: only to run)
+
     try:
         parse_scheduler(scheduler)
     except ValueError as e:
@@ -55,6 +56,7 @@ def open_or_report(
 ):
     """``cfg`` with ``--scheduler`` applied and its scheduler opened on ``stack``; None after
     printing the one-line error (the caller exits with status 2, nothing written)."""
+    from runner.cluster import client as cluster  # (the client imports Taichi: only to run)
     from runner.execute import print_error
     from runner.experiments import EVOLUTION_KINDS
 

@@ -38,6 +38,7 @@ from typing import Any
 
 from runner.config.schema_body import body_modules
 from runner.config.schema_execution import parse_scheduler
+from runner.evolution import champions
 from runner.evolution import runs as evolution_runs
 
 ATTEMPT = "ATTEMPT"  # in the top run directory while runs are out on the workers
@@ -296,7 +297,6 @@ class _Tally:
 
 def _evolve_here(top, work: list[_Work], progress) -> None:
     """The runs one after the other in this process (a distributed run resumed locally)."""
-    from runner.see import replay
 
     progress.log(f"{len(work)} runs were started apart: continuing them one by one here")
     tally = _Tally(work)
@@ -311,18 +311,25 @@ def _evolve_here(top, work: list[_Work], progress) -> None:
 
             try:
                 evolution_runs.evolve_run(
-                    w.cfg, w.point, w.spec, evaluator=replay.make_evaluator(w.cfg), report=report
+                    w.cfg, w.point, w.spec, evaluator=champions.make_evaluator(w.cfg), report=report
                 )
             except KeyboardInterrupt:
-                _interrupted(progress, top)
+                _interrupted(progress, top, work)
                 raise
             task.advance(tally.finish(w), **tally.fields())
 
 
-def _interrupted(progress, top) -> None:
+def _interrupted(progress, top, work: list[_Work]) -> None:
+    """The line a Ctrl-C prints: how many runs have a checkpoint on disk now (a run cut
+    before its first generation was saved has none and starts again from generation 0)."""
+    saved = sum(
+        (evolution_runs.run_dir(w.point, w.spec).path / evolution_runs.CHECKPOINT).is_file()
+        for w in work
+    )
     progress.error(
-        f"interrupted; every run's last generation is checkpointed under {top.path} "
-        f"(runs/*/{evolution_runs.CHECKPOINT}). Resume with: cpg resume {top.path}"
+        f"interrupted; {saved} of {len(work)} runs have a checkpoint under {top.path} "
+        f"(runs/*/{evolution_runs.CHECKPOINT}: the last generation each completed; the others "
+        f"start again from generation 0). Resume with: cpg resume {top.path}"
     )
 
 
@@ -372,7 +379,7 @@ def _evolve_on(s: Session, top, work: list[_Work], progress) -> list[dict]:
         top.write_text(ATTEMPT, "stopped\n")  # the running tasks stop at their next generation
         s.client.cancel(list(futures))
         if isinstance(e, KeyboardInterrupt):
-            _interrupted(progress, top)
+            _interrupted(progress, top, work)
         raise
     finally:
         with contextlib.suppress(Exception):

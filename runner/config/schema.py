@@ -540,13 +540,26 @@ def _prepare(raw: dict, path: Path) -> None:
         drop_retired(raw)
 
 
-def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Config:
+def load_config(
+    path: str | Path, overrides: list[str] | tuple[str, ...] = (), champion: bool = False
+) -> Config:
     """Load and validate an experiment TOML file (raises ``ConfigError``); its
     ``experiment.profile`` (or ``--set experiment.profile=NAME``) is laid over it first
-    (``runner.config.profiles``)."""
+    (``runner.config.profiles``). ``champion``: the file is a champion file
+    (``runner.evolution.champions``), a config that ``cpg champion`` wrote, final as a
+    resolved one even when written before ``experiment.resolved`` existed (no profile laid
+    over it, its ``RETIRED`` keys dropped), plus a ``[champion]`` table that is not the
+    config's."""
     from runner.config import profiles
 
-    return _config.load(path, Config, overrides, prepare=_prepare, layer=profiles.apply)
+    def prepare(raw: dict, file: Path) -> None:
+        if champion:
+            raw.pop(CHAMPION_TABLE, None)
+            drop_retired(raw)
+        _prepare(raw, file)
+
+    layer = None if champion else profiles.apply
+    return _config.load(path, Config, overrides, prepare=prepare, layer=layer)
 
 
 def table_warnings(path: str | Path, cfg: Config, overrides=()) -> list[str]:
@@ -605,3 +618,6 @@ def dump_config(cfg: Config) -> str:
     return _config.dump_toml(
         final, header="Resolved configuration (every field, defaults included)."
     )
+
+
+CHAMPION_TABLE = "champion"  # a champion file's table of the network (runner.evolution.champions)

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from physics import api as _physics_api
+from physics import settings as _solver
 from physics.ground import Ground
 from physics.model import BUILD_DEFAULTS as _M
 from runner.config.loader import meta
@@ -83,7 +83,7 @@ class Physics:
         metadata=meta(doc="body density (mass proportional to volume)", gt=0),
     )
     friction: float = field(
-        default=_physics_api.FRICTION_MAX,
+        default=_solver.FRICTION_MAX,
         metadata=meta(doc="ground friction coefficient (paper: maximum)", ge=0),
     )
     motor_max_torque: float = field(
@@ -105,7 +105,7 @@ class Physics:
     )
     dt: float = field(default=0.01, metadata=meta(doc="physics time step", unit="s", gt=0))
     armature: float = field(
-        default=_physics_api.DEFAULT_ARMATURE,
+        default=_solver.DEFAULT_ARMATURE,
         metadata=meta(
             doc="rotor inertia added to every actuated hinge (MuJoCo's armature; ODE has none)",
             unit="kg m^2",
@@ -113,7 +113,7 @@ class Physics:
         ),
     )
     erp: float = field(
-        default=_physics_api.DEFAULT_BETA,
+        default=_solver.DEFAULT_BETA,
         metadata=meta(
             doc="fraction of a contact's penetration (or a limit's overshoot) removed per step "
             "(Baumgarte; ODE's ERP)",
@@ -122,7 +122,7 @@ class Physics:
         ),
     )
     cfm: float = field(
-        default=_physics_api.DEFAULT_CFM,
+        default=_solver.DEFAULT_CFM,
         metadata=meta(
             doc="constraint force mixing added to every constraint row's effective mass "
             "(softer contacts, limits and motors as it grows; ODE's CFM, relative here)",
@@ -131,11 +131,17 @@ class Physics:
         ),
     )
     iterations: int = field(
-        default=_physics_api.DEFAULT_ITERATIONS,
-        metadata=meta(doc="projected Gauss-Seidel sweeps per step", ge=1),
+        default=_solver.DEFAULT_ITERATIONS,
+        metadata=meta(
+            doc="projected Gauss-Seidel sweeps of a step that the direct solve does not settle "
+            "(a joint motor saturated or off, as under coupling.mapping = spring, or the "
+            "contacts' active set not found: physics/solver.py); a step solved directly "
+            "does not read it",
+            ge=1,
+        ),
     )
     max_contacts: int = field(
-        default=_physics_api.DEFAULT_MAX_CONTACTS,
+        default=_solver.DEFAULT_MAX_CONTACTS,
         metadata=meta(doc="contact points per biped before an overflow error", ge=1),
     )
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from ctrnn.fields import CTRNNFields
 from physics import api as physics_api
+from physics import settings as solver_settings
 from runner.config.schema_sensors import MAX_SENSORS
 from runner.evolution import trials
 from runner.evolution.episode import (
@@ -94,12 +95,12 @@ class Evaluator:
     def _sim_values(p) -> tuple:
         return (
             p.dt,
-            physics_api.GRAVITY,
+            solver_settings.GRAVITY,
             p.ground_profile,
             p.friction,
             p.iterations,
             p.erp,
-            physics_api.DEFAULT_SLOP,
+            solver_settings.DEFAULT_SLOP,
             p.cfm,
         )
 

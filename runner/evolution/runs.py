@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from runner.evolution import champions
 from runner.evolution.evolve import CHECKPOINT, Evolution, RunSpec, expand_runs
 from runner.progress import Progress
 from runner.rundir import RunDir
@@ -106,10 +107,8 @@ def evolve_run(
     ``{"run", "generation", "best"}`` after each checkpoint. Returns what happened:
     ``{"run", "resumed_from", "generation", "stopped", "setup_s", "evolve_s", ...}``.
     """
-    from runner.see import replay
-
     t0 = time.monotonic()
-    evaluator = evaluator or replay.make_evaluator(cfg)
+    evaluator = evaluator or champions.make_evaluator(cfg)
     rundir = run_dir(point, spec)
     evo = Evolution(cfg, rundir, Progress(quiet=True), evaluator=evaluator, runs=[spec])
     evo.load()
@@ -142,12 +141,11 @@ def evolve_run(
 
 def load_kernel(cfg) -> None:
     """One throwaway episode on this process's evaluator for ``cfg``
-    (``runner.see.replay.make_evaluator``): Taichi loads (or compiles) the episode kernel at
-    its first launch, seconds even from the offline cache. Nothing is kept but that."""
-    from runner.see import replay
-
+    (``runner.evolution.champions.make_evaluator``): Taichi loads (or compiles) the episode
+    kernel at its first launch, seconds even from the offline cache. Nothing is kept but
+    that."""
     n = cfg.ctrnn.n_neurons
-    evaluator = replay.make_evaluator(cfg)
+    evaluator = champions.make_evaluator(cfg)
     evaluator.evaluate(np.zeros((1, n, n)), np.ones((1, n)), np.zeros((1, n)), np.zeros(1, int))
 
 

@@ -34,13 +34,12 @@ import numpy as np
 
 from runner.cluster import client as cluster
 from runner.config.schema_sensors import controller_sensors
-from runner.evolution import sweep
+from runner.evolution import champions, frames, sweep
 from runner.evolution.episode import END_NAMES, END_TIME
 from runner.evolution.evolve import Evolution, expand_runs
 from runner.measure import gait
 from runner.measure.stats import mann_whitney_u
 from runner.rundir import RESULTS, RunDir
-from runner.see import replay
 
 REPLAYS = "replays"
 TRANSITION = "transition"
@@ -104,7 +103,7 @@ def condition_config(cfg, condition: str):
 
 def evolve_and_test(point, progress) -> dict:
     cfg = point.cfg
-    evaluator = replay.make_evaluator(cfg)
+    evaluator = champions.make_evaluator(cfg)
     Evolution(cfg, point.rundir, progress, evaluator=evaluator).run()
     runs = expand_runs(cfg)
     rows = []
@@ -112,7 +111,7 @@ def evolve_and_test(point, progress) -> dict:
         "champion tests (run x condition)", len(runs) * len(cfg.feedback.tests)
     ) as t:
         for r in runs:
-            champ = replay.select(point.rundir.path, r.strategy, r.replicate)
+            champ = champions.select(point.rundir.path, r.strategy, r.replicate)
             for condition in cfg.feedback.tests:
                 rows.append(test_row(cfg, point, champ, condition))
                 t.advance(run=r.name, condition=condition)
@@ -122,10 +121,10 @@ def evolve_and_test(point, progress) -> dict:
 def test_row(cfg, point, champ, condition: str) -> dict:
     """One champion under one condition: its distance, end and gait class."""
     t_cfg = condition_config(cfg, condition)
-    evaluator = replay.make_evaluator(t_cfg)
-    fitness, result = replay.evaluate(t_cfg, champ, evaluator)
+    evaluator = champions.make_evaluator(t_cfg)
+    fitness, result = champions.evaluate(t_cfg, champ, evaluator)
     ended = int(result["ended"][0])
-    g = replay.gait_of(t_cfg, champ, evaluator, ended)
+    g = frames.gait_of(t_cfg, champ, evaluator, ended)
     return {
         "controller": point.values["controller"],
         "key": champ.key,
@@ -263,10 +262,10 @@ def record_best(rundir, point, rows: list[dict]) -> None:
     if not cells:
         return
     best = max(cells, key=lambda r: (r["distance_m"], -r["replicate"]))
-    champ = replay.select(point.rundir.path, best["strategy"], best["replicate"])
+    champ = champions.select(point.rundir.path, best["strategy"], best["replicate"])
     t_cfg = condition_config(point.cfg, TRANSITION)
-    evaluator = replay.make_evaluator(t_cfg)
-    traj = replay.frames(t_cfg, champ, evaluator)
+    evaluator = champions.make_evaluator(t_cfg)
+    traj = frames.frames(t_cfg, champ, evaluator)
     name = f"{point.values['controller']}__{TRANSITION}"
     text = (
         f"# {name}\n{best['key']}: {best['distance_m']:.2f} m on the transition "

@@ -29,24 +29,24 @@ import numpy as np
 
 from runner.config.schema import steps as steps_of
 from runner.config.schema_modulation import CoefSchedule, constant, resolve_path
+from runner.evolution import champions, frames
 from runner.evolution.evolve import score, segment_walked
 from runner.evolution.evolve import segments as segments_of
 from runner.measure import analysis, gait
-from runner.see import replay
 
 MIN_WINDOW_S = 1.0  # s: a shorter window (a fall soon after a change) gives no numbers
 
 
 def run(cfg, rundir, progress) -> dict:
     m = cfg.modulation
-    champions = []
+    loaded = []
     for path in m.champions:
-        c_cfg, champ, _ = replay.load_champion_file(resolve_path(path))
-        champions.append((resolve_path(path).stem, c_cfg, champ))
+        c_cfg, champ, _ = champions.load_champion_file(resolve_path(path))
+        loaded.append((resolve_path(path).stem, c_cfg, champ))
     constants, schedules = [], []
-    n = len(champions) * (len(m.constants) + len(m.schedules))
+    n = len(loaded) * (len(m.constants) + len(m.schedules))
     with progress.task("replays (champion x coef)", total=n) as task:
-        for name, c_cfg, champ in champions:
+        for name, c_cfg, champ in loaded:
             for coef in m.constants:
                 constants.append(_constant_row(name, c_cfg, champ, coef, m))
                 task.advance(champion=name, coef=coef)
@@ -77,9 +77,9 @@ def _episode(c_cfg, champ, coef, seconds: float, target_speed=()):
             c_cfg.fitness, episode=seconds, kind=kind, target_speed=tuple(target_speed)
         ),
     )
-    evaluator = replay.make_evaluator(r_cfg)
-    traj = replay.frames(r_cfg, champ, evaluator)
-    return r_cfg, traj, evaluator, replay.gait_of(r_cfg, champ, evaluator, traj=traj)
+    evaluator = champions.make_evaluator(r_cfg)
+    traj = frames.frames(r_cfg, champ, evaluator)
+    return r_cfg, traj, evaluator, frames.gait_of(r_cfg, champ, evaluator, traj=traj)
 
 
 def _constant_row(name, c_cfg, champ, coef: float, m) -> dict:

@@ -5,7 +5,8 @@ names the claim: fig6, fig7, fig8, fig9, fig10, mass). Per sweep point
 (``runner.evolution.sweep``; an unswept config is one point):
 
 1. the evolution of ``runner.evolution.evolve`` (strategies x runs, checkpointed, resumable);
-2. every run's champion is evaluated again by the same kernel (``runner.see.replay.evaluate``):
+2. every run's champion is evaluated again by the same kernel
+   (``runner.evolution.champions.evaluate``):
    how its episode ended, the distance, and whether it is a *stable walker* (it ran all
    of ``fitness.episode`` inside the height band and walked at least
    ``analysis.walker_distance``);
@@ -36,12 +37,12 @@ from runner import saved
 from runner.cluster import client as cluster
 from runner.config.schema_modulation import coef_label
 from runner.config.sweep import dirname
-from runner.evolution import genome, sweep
+from runner.evolution import champions, frames, genome, sweep
 from runner.evolution.episode import END_NAMES
 from runner.evolution.evolve import Evolution, expand_runs
 from runner.experiments import table2
-from runner.measure import analysis, gait, robustness
-from runner.see import figures, figures_evolution, replay, trajectory
+from runner.measure import analysis, gait, robustness, trajectory
+from runner.see import figures, figures_evolution, replay
 
 REPLAYS = "replays"
 
@@ -67,7 +68,7 @@ def evolve_and_measure(point, top, progress, names: dict) -> dict:
     cfg = point.cfg
     # The replay's evaluator (one per [physics] table and process) evolves too, so the
     # episode kernel is compiled once per body, not once more for the replays.
-    evaluator = replay.make_evaluator(cfg)
+    evaluator = champions.make_evaluator(cfg)
     evolution = Evolution(cfg, point.rundir, progress, evaluator=evaluator)
     evolution.run()
     with progress.phase("champions"):
@@ -97,10 +98,10 @@ def evolve_and_measure(point, top, progress, names: dict) -> dict:
 
 def champion_measures(cfg, run_dir, run_spec, evaluator) -> dict:
     """How one run's champion walks (re-evaluated) and its nodes' rhythm (open loop)."""
-    champ = replay.select(run_dir, run_spec.strategy, run_spec.replicate)
-    fitness, result = replay.evaluate(cfg, champ, evaluator)
+    champ = champions.select(run_dir, run_spec.strategy, run_spec.replicate)
+    fitness, result = champions.evaluate(cfg, champ, evaluator)
     ended = int(result["ended"][0])
-    gait = replay.gait_of(cfg, champ, evaluator, ended)
+    gait = frames.gait_of(cfg, champ, evaluator, ended)
     walker = gait["gait_class"] == "walker"
     outputs = open_loop_outputs(cfg, champ, evaluator.n_steps)
     groups = _groups(evaluator.model)
@@ -163,7 +164,7 @@ def replay_best(point, top, best: dict) -> dict:
     return {
         "name": name,
         "frames": int(info["frames"]),
-        "bit_identical": bool(info["bit_identical"]),
+        "bit_identical": info["bit_identical"],  # None: the fitness is a trials' aggregate
         "body_cycle_period": body_cycle(model, traj, point.cfg.fitness.warmup_steps),
     }
 

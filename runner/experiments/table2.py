@@ -23,6 +23,7 @@ import numpy as np
 from runner import saved
 from runner.cluster import client as cluster
 from runner.config.schema_modulation import coef_label
+from runner.evolution import champions, frames
 from runner.evolution.evolve import HISTORY_COLUMNS, Evolution
 from runner.measure import robustness, stats
 from runner.see import figures_evolution
@@ -159,12 +160,10 @@ def fig5_data(evolution: Evolution) -> dict[str, np.ndarray]:
 
 
 def run(cfg, rundir, progress) -> dict:
-    from runner.see import replay
-
     cluster.evolve(rundir, [(cfg, rundir)], progress)  # the runs on Dask ([execution])
-    # The process's evaluator (runner.see.replay, as paper_evolution's): loading the episode
-    # kernel (seconds, even from the offline cache) is paid once per process.
-    evolution = Evolution(cfg, rundir, progress, evaluator=replay.make_evaluator(cfg))
+    # The process's evaluator (runner.evolution.champions, as paper_evolution's): loading
+    # the episode kernel (seconds, even from the offline cache) is paid once per process.
+    evolution = Evolution(cfg, rundir, progress, evaluator=champions.make_evaluator(cfg))
     evolution.run()
     return report(rundir, evolution, progress)
 
@@ -173,14 +172,12 @@ def champion_gaits(evolution: Evolution, progress) -> dict[str, list[dict]]:
     """Per strategy, every run's champion replayed and its gait classified
     (``runner.measure.gait``), and its robustness at the test perturbation
     (``runner.measure.robustness``), in run order."""
-    from runner.see import replay
-
     out: dict[str, list[dict]] = {}
     cfg, evaluator = evolution.cfg, evolution.evaluator
     with progress.phase("champions' gaits"):
         for r in evolution.runs:
-            champ = replay.select(evolution.rundir.path, r.strategy, r.replicate)
-            gait = replay.gait_of(cfg, champ, evaluator)
+            champ = champions.select(evolution.rundir.path, r.strategy, r.replicate)
+            gait = frames.gait_of(cfg, champ, evaluator)
             rob = robustness.champion_robustness(cfg, champ, evaluator)
             out.setdefault(r.strategy, []).append({"key": champ.key, **gait, "robustness": rob})
     return out

@@ -1,6 +1,6 @@
 """Gait analysis: tell a walker from a lunge (issue: walkers; Santos & Campo 2012, Sect. 7).
 
-Reads one replayed episode (``runner.see.trajectory.BipedTrajectory``: per physics step the
+Reads one replayed episode (``runner.measure.trajectory.BipedTrajectory``: per physics step the
 body frames, the COM, the contact points and the node outputs) and measures the gait:
 
 - episode length and forward distance (the COM along the ground's walking direction);

@@ -61,18 +61,18 @@ def at(cfg, kind: str, size: float):
 
 
 def replay_gaits(cfg, champ, evaluator, n: int, seed: int) -> list[dict]:
-    """The gaits (``runner.see.replay.gait_of``) of ``n`` replays of ``champ`` under
+    """The gaits (``runner.evolution.frames.gait_of``) of ``n`` replays of ``champ`` under
     held-out draws ``0 .. n-1`` of ``cfg``'s perturbations (seed ``seed``)."""
-    from runner.see import replay
+    from runner.evolution import frames
 
     draws = trials.heldout(cfg, evaluator.model, seed, n)
     out = []
     for lo in range(0, n, evaluator.capacity):
         part = draws.rows(slice(lo, min(lo + evaluator.capacity, n)))
-        trajs = replay.frames_under(cfg, champ, evaluator, part)
+        trajs = frames.frames_under(cfg, champ, evaluator, part)
         ended = evaluator.result()["ended"]
         for traj, e in zip(trajs, ended, strict=True):
-            out.append(replay.gait_of(cfg, champ, evaluator, int(e), traj))
+            out.append(frames.gait_of(cfg, champ, evaluator, int(e), traj))
     return out
 
 

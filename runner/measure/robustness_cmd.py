@@ -85,10 +85,10 @@ def champions_of(target: Path) -> list[tuple[str, object, object]]:
     """(name, config, Champion) of every champion of ``target``."""
     from runner import saved
     from runner.config.schema import load_config
-    from runner.see import replay
+    from runner.evolution import champions
 
     if target.is_file():
-        cfg, champ, _ = replay.load_champion_file(target)
+        cfg, champ, _ = champions.load_champion_file(target)
         return [(target.stem, cfg, champ)]
     if not target.is_dir():
         raise BadInput(f"{target}: no such file or directory")
@@ -99,11 +99,11 @@ def champions_of(target: Path) -> list[tuple[str, object, object]]:
         prefix = "" if run_dir == target else f"{run_dir.relative_to(target)}/"
         for key in saved.champions(run_dir):
             strategy, _, replicate = key.rpartition("_")
-            out.append((prefix + key, cfg, replay.select(run_dir, strategy, int(replicate))))
+            out.append((prefix + key, cfg, champions.select(run_dir, strategy, int(replicate))))
     if not out:
         for path in sorted(target.glob("*.toml")):
-            if f"[{replay.CHAMPION_TABLE}]" in path.read_text():
-                cfg, champ, _ = replay.load_champion_file(path)
+            if f"[{champions.CHAMPION_TABLE}]" in path.read_text():
+                cfg, champ, _ = champions.load_champion_file(path)
                 out.append((path.stem, cfg, champ))
     if not out:
         raise BadInput(f"{target}: holds no champions.npz and no champion file")
@@ -124,13 +124,13 @@ def measure_here(champs, sizes, trials: int, seed: int, progress) -> list[dict]:
     """Rows of every champion under this process's fast-math setting."""
     from taichi.lang import impl
 
-    from runner.see import replay
+    from runner.evolution import champions
 
     fast_math = bool(impl.current_cfg().fast_math)
     rows = []
     with progress.task("robustness (champion x size)", len(champs) * len(sizes)) as task:
         for name, cfg, champ in champs:
-            evaluator = replay.make_evaluator(cfg)
+            evaluator = champions.make_evaluator(cfg)
             for kind, size in sizes:
                 (row,) = robustness.measure(cfg, champ, evaluator, [(kind, size)], trials, seed)
                 rows.append({"champion": name, **row, "fast_math": fast_math})

@@ -217,29 +217,35 @@ def _args_replay(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
 
 
-def _champion_and_config(args):
-    """(champion, config) that the replay will use; raises the loaders' errors."""
-    from pathlib import Path
-
+def _replay_sets(args) -> list[str]:
+    """A replay's ``--set`` overrides: the shorthands' first, then ``--set``'s (which win)."""
     from runner.see import replay
 
+    return replay.replay_overrides(args.mass_scale, args.slope, args.seconds) + args.set
+
+
+def _champion_and_config(args, generation: int | None = None):
+    """(champion, config) that a replay of ``args.dir`` will use (``args.set`` applied);
+    raises the loaders' errors."""
+    from runner.evolution import champions
+
+    sets = getattr(args, "set", [])
     if Path(args.dir).is_file():
-        sets = replay.replay_overrides(args.mass_scale, args.slope, args.seconds)
-        cfg, champ, _ = replay.load_champion_file(args.dir, sets)
+        cfg, champ, _ = champions.load_champion_file(args.dir, sets)
         return champ, cfg
-    champ = replay.select(args.dir, args.strategy, args.run, args.rank)
-    return champ, replay.replay_config(args.dir, args.mass_scale, args.slope, args.seconds)
+    champ = champions.select(args.dir, args.strategy, args.run, args.rank, generation)
+    return champ, champions.run_config(args.dir, sets)
 
 
 def _load_or_report(command: str, load):
     """``load()``, or None after printing its error (a bad directory, champion or config)."""
     from runner import saved
     from runner.config.loader import ConfigError
-    from runner.see import replay
+    from runner.evolution.champions import ChampionError
 
     try:
         return load()
-    except (saved.MissingData, replay.ReplayError) as e:
+    except (saved.MissingData, ChampionError) as e:
         _err(f"cpg {command}: {e}")
     except ConfigError as e:
         for line in e.messages:
@@ -251,22 +257,18 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from runner.see import replay
     from runner.taichi_env import init_taichi
 
+    args.set = _replay_sets(args)
     loaded = _load_or_report("replay", lambda: _champion_and_config(args))
     if loaded is None:
         return EXIT_USAGE
     champ, cfg = loaded
     init_taichi(cfg.experiment.threads, quiet=True)
-    info = replay.replay(
-        args.dir,
-        champ.strategy,
-        champ.replicate,
-        mass_scale=args.mass_scale,
-        slope_deg=args.slope,
-        seconds=args.seconds,
-        out=args.out,
-    )
+    info = replay.replay(args.dir, champ.strategy, champ.replicate, sets=args.set, out=args.out)
     if not args.quiet:
-        same = "" if info["changed"] else f" (bit-identical: {info['bit_identical']})"
+        if info["bit_identical"] is not None:
+            same = f" (bit-identical: {info['bit_identical']})"
+        else:
+            same = "" if info["changed"] else f" ({info['recorded_as']})"
         g = info["gait"]
         print(
             f"{info['champion']}: fitness {info['fitness_replayed']:.6f} m replayed, "
@@ -314,9 +316,9 @@ def _fmt_period(period) -> str:
 def cmd_champion(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from runner.evolution import champions, frames
     from runner.measure import robustness
     from runner.rundir import RunDir
-    from runner.see import replay
     from runner.taichi_env import init_taichi
 
     out = Path(args.out)
@@ -326,20 +328,14 @@ def cmd_champion(args: argparse.Namespace) -> int:
     if out.exists() and not args.force:
         _err(f"cpg champion: --out: {out} exists (use --force to overwrite)")
         return EXIT_USAGE
-    loaded = _load_or_report(
-        "champion",
-        lambda: (
-            replay.select(args.dir, args.strategy, args.run, args.rank, args.generation),
-            replay.replay_config(args.dir),
-        ),
-    )
+    loaded = _load_or_report("champion", lambda: _champion_and_config(args, args.generation))
     if loaded is None:
         return EXIT_USAGE
     champ, cfg = loaded
     init_taichi(cfg.experiment.threads, quiet=True)
-    evaluator = replay.make_evaluator(cfg)
-    fitness, result = replay.evaluate(cfg, champ, evaluator)
-    gait = replay.gait_of(cfg, champ, evaluator, int(result["ended"][0]))
+    evaluator = champions.make_evaluator(cfg)
+    fitness, result = champions.evaluate(cfg, champ, evaluator)
+    gait = frames.gait_of(cfg, champ, evaluator, int(result["ended"][0]))
     rob = robustness.champion_robustness(cfg, champ, evaluator)
     lines = [
         f"Champion {champ.key}{_of_generation(champ)} of {args.dir} (cpg champion); replay with: "
@@ -356,7 +352,7 @@ def cmd_champion(args: argparse.Namespace) -> int:
         ),
     ]
     header = "\n".join(line for line in lines if line)
-    RunDir(out.parent).write_text(out.name, replay.champion_toml(cfg, champ, gait, header))
+    RunDir(out.parent).write_text(out.name, champions.champion_toml(cfg, champ, gait, header))
     if not args.quiet:
         print(f"{out}: {champ.key}, {gait['gait_class']}, fitness {fitness:.4f} m")
     return EXIT_OK

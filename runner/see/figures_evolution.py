@@ -9,7 +9,7 @@
 - Fig. 10: final best and average fitness against the adaptation coefficient.
 
 The functions take arrays (``curves``: ``{label: {"best": [runs, gens],
-"mean": [runs, gens]}}``; trajectories: ``runner.see.recording.BipedTrajectory``
+"mean": [runs, gens]}}``; trajectories: ``runner.measure.trajectory.BipedTrajectory``
 with its ``physics.model.BipedModel``); ``runner.saved`` reads them from a run
 directory. Saving goes through ``runner.see.plotting.save`` (PNG and SVG, pinned
 metadata).
@@ -248,7 +248,7 @@ def figures_of(path) -> list[tuple[str, object]]:
     from pathlib import Path
 
     from runner import saved
-    from runner.see import trajectory
+    from runner.measure import trajectory
 
     path = Path(path)
     out = []

@@ -40,12 +40,8 @@ import rerun.blueprint as rrb
 
 from physics.ground import Ground
 from physics.model import quat_to_mat
+from runner.measure.trajectory import BipedTrajectory
 from runner.rundir import RunDir
-from runner.see.trajectory import (  # noqa: F401  (re-exported for the loggers' callers)
-    BipedTrajectory,
-    kinematic_trajectory,
-    mat_to_quat,
-)
 
 APPLICATION_ID = "cpg_biped"
 STEP = "step"

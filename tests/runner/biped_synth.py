@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from runner.see import recording
+from runner.measure import trajectory
 
 
 def synthetic_walk(model, n_steps: int = 200, dt: float = 0.01, speed: float = 0.5):
@@ -30,4 +30,4 @@ def synthetic_walk(model, n_steps: int = 200, dt: float = 0.01, speed: float = 0
     contacts = np.full((n_steps, 8, 3), np.nan)
     contacts[:, 0] = base * [1, 1, 0] + [0, 0.1, 0]
     contacts[::2, 1] = base[::2] * [1, 1, 0] - [0, 0.1, 0]
-    return recording.kinematic_trajectory(model, base, quat, q, act, dt, contacts)
+    return trajectory.kinematic_trajectory(model, base, quat, q, act, dt, contacts)

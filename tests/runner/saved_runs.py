@@ -93,7 +93,7 @@ def evolution_run(path, n_runs: int = 3, n_gen: int = 6, replay: bool = True) ->
     """An evolution study's files: generations.csv, champions.npz and (``replay``)
     one saved champion replay (a synthetic gait) in replays/."""
     from physics.model import build_model
-    from runner.see import trajectory
+    from runner.measure import trajectory
     from tests.runner.biped_synth import synthetic_walk
 
     rd = RunDir.create(path)

@@ -28,9 +28,9 @@ import numpy as np
 import pytest
 
 from runner.config.loader import tomllib
+from runner.evolution import champions
 from runner.evolution.episode import END_LOW, END_TIME
 from runner.measure import robustness
-from runner.see import replay
 from tests import warm
 
 CHAMPIONS = sorted(
@@ -57,8 +57,8 @@ SIMPLE_WALKERS = [p for p in WALKERS if not _complete(p)]
 def walkers_of(path: Path) -> int:
     """Walkers among the champion's TRIALS replays at node noise NOISE (this process's
     fast-math setting)."""
-    cfg, champ, _ = replay.load_champion_file(path)
-    evaluator = replay.make_evaluator(cfg)
+    cfg, champ, _ = champions.load_champion_file(path)
+    evaluator = champions.make_evaluator(cfg)
     (row,) = robustness.measure(cfg, champ, evaluator, [("noise", NOISE)], TRIALS, SEED)
     return row["walkers"]
 
@@ -100,7 +100,7 @@ def test_there_are_walker_champions_for_flat_slope_and_complete():
     assert not any(_fragile(p) for p in CHAMPIONS if p.stem.startswith(("fig6", "fig7")))
     kinds = set()
     for p in WALKERS:
-        physics = replay.load_champion_file(p)[0].physics
+        physics = champions.load_champion_file(p)[0].physics
         kinds.add("complete" if _complete(p) else "slope" if physics.slope_deg == 8.6 else "flat")
     assert kinds >= {"flat", "slope", "complete"}
 
@@ -111,13 +111,13 @@ def test_at_rest_the_servo_stand_mapping_holds_the_standing_pose():
     so the biped sinks out of the band at once; servo_stand's are the standing pose, so it
     stands the whole episode where it started. (The evaluator of the flat walker's config:
     the same compiled kernel.)"""
-    cfg, _, _ = replay.load_champion_file(CHAMPIONS[0].parent / "fig6_flat_walker.toml")
+    cfg, _, _ = champions.load_champion_file(CHAMPIONS[0].parent / "fig6_flat_walker.toml")
     n = cfg.ctrnn.n_neurons
     rest = (np.zeros((1, n, n)), np.ones((1, n)), np.zeros((1, n)), np.zeros(1, dtype=int))
     ended = {}
     for mapping in ("servo", "servo_stand"):
         c = dataclasses.replace(cfg, coupling=dataclasses.replace(cfg.coupling, mapping=mapping))
-        evaluator = replay.make_evaluator(c)
+        evaluator = champions.make_evaluator(c)
         evaluator.configure(c)
         result = evaluator.evaluate(*rest)
         ended[mapping] = (int(result["ended"][0]), int(result["steps"][0]))

@@ -267,3 +267,30 @@ def test_init_taichi_is_idempotent():
 
     # The session fixture already initialised Taichi: nothing is reset.
     assert init_taichi(1) is False and init_taichi() is False
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["validate", "experiments/walker_quick.toml", "experiments/fig8_complete.toml"],
+        ["show", "experiments/walker_quick.toml", "--set", "ctrnn.dt=0.05"],
+        ["cluster-script", "experiments/cluster/slurm_example.toml"],
+    ],
+)
+def test_commands_whose_output_is_data_do_not_import_taichi(argv):
+    """cpg validate, show and cluster-script load configs only: no Taichi (its import and
+    banner cost a second and wrote '[Taichi] version ...' into `cpg show > config.toml`);
+    `show`'s stdout is exactly a TOML that loads back."""
+    code = (
+        "import sys; from runner import cli; status = cli.main(sys.argv[1:]); "
+        "assert 'taichi' not in sys.modules, 'taichi imported'; sys.exit(status)"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "ENABLE_TAICHI_HEADER_PRINT"}
+    out = subprocess.run([sys.executable, "-c", code, *argv], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert "[Taichi]" not in out.stdout + out.stderr
+    if argv[0] == "show":
+        from runner.config.loader import tomllib
+
+        assert tomllib.loads(out.stdout)["experiment"]["resolved"] is True

@@ -4,8 +4,8 @@ One ``LocalCluster`` of 2 workers for the module, opened as ``--scheduler local:
 it (``runner.cluster.client.open_session``), and reached by the runs through its address
 (``--scheduler tcp://127.0.0.1:PORT``). Each worker process loads the toy's episode
 kernel once (seconds, from the offline cache); the runs are the toy of
-``tests/runner/toy.py`` with 40 generations, so that a worker can be killed and a client
-interrupted while runs are out.
+``tests/runner/toy.py`` with ``GENERATIONS`` generations, so that a worker can be killed
+and a client interrupted while runs are out.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
 import shutil
 import signal
 import socket
@@ -175,7 +176,11 @@ def test_resume_of_an_interrupted_cluster_run_recomputes_only_unfinished_runs(
     with _sigint_raises():
         assert _run(toy_file, out, "-q", "--scheduler", workers.scheduler) == 130
     monkeypatch.undo()
-    assert f"Resume with: cpg resume {out}" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"Resume with: cpg resume {out}" in err
+    saved = re.search(rf"interrupted; (\d) of {len(NAMES)} runs have a checkpoint under {out} ",
+                      err)  # fmt: skip
+    assert saved and 2 <= int(saved.group(1)) <= len(NAMES), err
     time.sleep(0.5)  # the tasks still running stop at their next generation (ATTEMPT)
     gens = {n: _checkpoint_generation(out / RUNS / n) for n in NAMES}
     finished = {n for n, g in gens.items() if g == GENERATIONS}
@@ -305,13 +310,13 @@ def test_a_worker_running_other_code_is_refused(workers, tmp_path, capsys, monke
 def test_an_in_process_checkpoint_continues_on_the_cluster(workers, reference, tmp_path):
     """A batched checkpoint (an in-process run interrupted at generation 3) is split into
     per-run checkpoints and the workers go on from there."""
-    from runner.see import replay
+    from runner.evolution import champions
 
     toy_file, ref = reference
     cfg = load_config(toy_file)
     rd = RunDir.create(tmp_path / "part")
     rd.write_text("config.toml", (ref / "config.toml").read_text())
-    part = Evolution(cfg, rd, Progress(quiet=True), evaluator=replay.make_evaluator(cfg))
+    part = Evolution(cfg, rd, Progress(quiet=True), evaluator=champions.make_evaluator(cfg))
     for _ in range(3):
         part.step()
     part.save()

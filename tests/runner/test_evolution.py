@@ -24,7 +24,7 @@ import pytest
 from runner import cli
 from runner.config.schema import dump_config, load_config
 from runner.config.schema_modulation import CoefSchedule
-from runner.evolution import genome
+from runner.evolution import champions, genome
 from runner.evolution.episode import END_ERROR, END_HIGH, END_LOW, END_TIME
 from runner.evolution.evolve import (
     CHECKPOINT,
@@ -40,7 +40,6 @@ from runner.evolution.evolve import (
 from runner.experiments import table2
 from runner.progress import Progress
 from runner.rundir import RunDir
-from runner.see import replay
 from tests.bodies import CPG
 from tests.runner.toy import toy
 
@@ -60,10 +59,11 @@ def _one_thread(text: str) -> str:
 
 @pytest.fixture(scope="module")
 def toy(tmp_path_factory):
-    """(config, evaluator): the process's toy evaluator (``runner.see.replay``'s, shared
-    with the other runner tests: one compile)."""
+    """(config, evaluator): the process's toy evaluator
+    (``runner.evolution.champions.make_evaluator``, shared with the other runner tests: one
+    compile)."""
     cfg = toy_config(tmp_path_factory.mktemp("toy"))
-    return cfg, replay.make_evaluator(cfg)
+    return cfg, champions.make_evaluator(cfg)
 
 
 def _networks(n: int, seed: int = 0):

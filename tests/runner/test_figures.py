@@ -103,7 +103,7 @@ def test_unfinished_runs_leave_nan_generations(tmp_path):
 
 def test_fig9_needs_replays_at_two_coefs(tmp_path):
     from physics.model import build_model
-    from runner.see import trajectory
+    from runner.measure import trajectory
     from tests.runner.biped_synth import synthetic_walk
 
     rd = evolution_run(tmp_path / "e", n_runs=1, n_gen=2, replay=False)

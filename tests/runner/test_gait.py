@@ -7,7 +7,7 @@ import pytest
 
 from physics.model import build_model
 from runner.measure import gait
-from runner.see.trajectory import BipedTrajectory
+from runner.measure.trajectory import BipedTrajectory
 
 SIMPLE = build_model("simple")
 DT = 0.01

@@ -26,9 +26,10 @@ from runner import cli
 from runner.config.loader import ConfigError
 from runner.config.schema import dump_config, load_config
 from runner.config.schema_modulation import MAX_KNOTS, CoefSchedule, constant
+from runner.evolution import frames
+from runner.evolution.champions import champion_toml, make_evaluator, select
 from runner.evolution.episode import EpisodeSettings, func_coef_at
 from runner.experiments import modulation
-from runner.see import replay
 from tests.runner.toy import evolve, toy
 
 TOY = toy(5, strategies='["center_crossing", "adaptive"]', runs=1, generations=2)
@@ -42,10 +43,10 @@ def champions(tmp_path_factory):
     cfg, run = evolve(root, TOY)
     out, files = {}, {}
     for strategy in cfg.evolution.strategies:
-        champ = replay.select(run, strategy)
+        champ = select(run, strategy)
         out[strategy] = (cfg, champ)
         path = root / f"{champ.strategy}.toml"
-        path.write_text(replay.champion_toml(cfg, champ))
+        path.write_text(champion_toml(cfg, champ))
         files[champ.strategy] = path
     return out, files
 
@@ -58,8 +59,8 @@ def _with_coef(cfg, coef, episode=None):
 
 
 def _frames(cfg, champ):
-    evaluator = replay.make_evaluator(cfg)
-    return replay.frames(cfg, champ, evaluator)
+    evaluator = make_evaluator(cfg)
+    return frames.frames(cfg, champ, evaluator)
 
 
 # -- config --------------------------------------------------------------------------

@@ -11,6 +11,7 @@ from rerun.chunk import RrdReader
 from physics.model import build_model, quat_to_mat
 from runner import cli, saved
 from runner.experiments import EXPERIMENTS
+from runner.measure import trajectory
 from runner.rundir import RunDir
 from runner.see import recorders, recording
 from tests.runner.biped_synth import synthetic_walk
@@ -147,7 +148,7 @@ def test_replay_carries_its_layout_ground_and_info(replay):
 
 def test_bad_shapes_name_the_array(simple):
     traj = synthetic_walk(simple, n_steps=5)
-    bad = recording.BipedTrajectory(**{**traj.__dict__, "com": traj.com[:, :2]})
+    bad = trajectory.BipedTrajectory(**{**traj.__dict__, "com": traj.com[:, :2]})
     with pytest.raises(ValueError, match=r"BipedTrajectory.com: shape \(5, 2\), expected \(5, 3\)"):
         bad.check(simple)
 
@@ -158,14 +159,14 @@ def test_mat_to_quat_inverts_quat_to_mat_including_half_turns():
     axes = [[1, -1, 0], [0, 1, -1], [1, 0, 0], [0, 0, 1], [1, 1, 1]]
     quats = np.concatenate([quats, np.c_[np.zeros(5), axes]])  # 180-degree turns
     rots = np.array([quat_to_mat(q) for q in quats])
-    back = recording.mat_to_quat(rots)
+    back = trajectory.mat_to_quat(rots)
     np.testing.assert_allclose([quat_to_mat(q) for q in back], rots, atol=1e-12)
     assert (back[:, 0] >= 0).all()
 
 
 def test_kinematic_com_of_standing_biped_lies_above_the_feet(simple):
     p0, q0, j0 = simple.standing_pose()
-    traj = recording.kinematic_trajectory(
+    traj = trajectory.kinematic_trajectory(
         simple, p0[None], q0[None], j0[None], np.zeros((1, 6)), 0.01
     )
     assert traj.com[0, :2] == pytest.approx([0.0, 0.0], abs=1e-12)
@@ -269,7 +270,6 @@ def test_evolution_recording_curves_and_champions(tmp_path):
 
 
 def test_trajectory_round_trips_with_its_model(simple, tmp_path):
-    from runner.see import trajectory
 
     traj = synthetic_walk(simple, n_steps=30)
     heavy = build_model("simple", mass_scale=5.0)

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from runner import cli
+from runner.evolution import champions
 from runner.measure import robustness
-from runner.see import replay
 
 ROOT = Path(__file__).resolve().parents[2]
 WALKER = ROOT / "experiments" / "champions" / "fig6_flat_walker.toml"
@@ -84,8 +84,8 @@ def test_a_target_without_champions_is_refused(tmp_path):
 def test_each_perturbation_acts_on_the_biped():
     """Every kind changes the replays (the push, the jitter and the initial state act on
     the floating-base biped), and the held-out replays differ from one another."""
-    cfg, champ, _ = replay.load_champion_file(WALKER)
-    ev = replay.make_evaluator(cfg)
+    cfg, champ, _ = champions.load_champion_file(WALKER)
+    ev = champions.make_evaluator(cfg)
     calm = robustness.replay_gaits(robustness.at(cfg, "noise", 0.0), champ, ev, 2, 0)
     assert calm[0]["distance_m"] == calm[1]["distance_m"]  # nothing drawn: one episode
     sizes = {"noise": 1e-3, "push": 40.0, "joint": 0.05, "rate": 0.5, "motor": 0.3, "mass": 0.3}

@@ -21,9 +21,8 @@ from runner import cli, saved
 from runner.config.loader import ConfigError
 from runner.config.schema import load_config
 from runner.config.schema_sensors import MAX_SENSORS, SENSORS, Sensors
-from runner.evolution import episode
+from runner.evolution import champions, episode
 from runner.evolution.episode import EpisodeSettings, func_sensors
-from runner.see import replay
 from tests.runner.toy import KERNEL_TABLES, evolve, toy
 
 SLOPE_RAD = np.deg2rad(8.6)
@@ -170,7 +169,7 @@ def chain(tmp_path_factory):
     path = tmp_path_factory.mktemp("chain") / "toy.toml"
     path.write_text(toy(5))
     cfg = load_config(path)
-    evaluator = replay.make_evaluator(cfg)
+    evaluator = champions.make_evaluator(cfg)
     rng = np.random.default_rng(3)
     b, n = 6, cfg.ctrnn.n_neurons
     nets = (
@@ -229,15 +228,15 @@ def test_evolved_sensor_weights_replay_to_the_recorded_fitness(tmp_path):
     cfg, run_dir = evolve(tmp_path, text)
     arrays = saved.champions(run_dir)["adaptive_000"]
     assert arrays["final_genome"].shape[1] == 2 * 2 + 2 + 2 * 2 + 1
-    champ = replay.select(run_dir, "adaptive", 0)
+    champ = champions.select(run_dir, "adaptive", 0)
     assert champ.sensor_weight.shape == (2, MAX_SENSORS) and champ.coef_gain != 0.0
-    fitness, _ = replay.evaluate(cfg, champ)
+    fitness, _ = champions.evaluate(cfg, champ)
     assert fitness == champ.fitness
     path = tmp_path / "champ.toml"
-    path.write_text(replay.champion_toml(cfg, champ))
-    _, loaded, _ = replay.load_champion_file(path)
+    path.write_text(champions.champion_toml(cfg, champ))
+    _, loaded, _ = champions.load_champion_file(path)
     assert np.array_equal(loaded.sensor_weight, champ.sensor_weight)
-    assert replay.evaluate(cfg, loaded)[0] == fitness
+    assert champions.evaluate(cfg, loaded)[0] == fitness
 
 
 # -- the feedback experiment -------------------------------------------------------------
@@ -268,7 +267,7 @@ def test_feedback_experiment_writes_its_tables_and_replays(write, capsys):
         assert Path(f"runs/fb/replays/{controller}__transition.rrd").is_file()
     for controller in res["controllers"]:  # a point's config loads again (cpg replay POINT)
         point = Path(f"runs/fb/points/controller={controller}")
-        assert replay.replay_config(point).feedback.controllers == (controller,)
+        assert champions.run_config(point).feedback.controllers == (controller,)
     flat = {r["controller"]: r for r in res["champions"] if r["condition"] == "flat"}
     assert flat["open_loop"]["coef_gain"] == 0.0 and flat["surface"]["coef_gain"] != 0.0
 

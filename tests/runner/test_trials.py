@@ -19,11 +19,10 @@ import pytest
 
 from physics.model import build_model
 from runner.config.schema import Fitness, load_config
-from runner.evolution import trials
+from runner.evolution import champions, trials
 from runner.evolution.evolve import Evolution
 from runner.progress import Progress
 from runner.rundir import RunDir
-from runner.see import replay
 from tests.runner.toy import toy
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -146,7 +145,7 @@ TOY = toy(5, strategies='["adaptive"]', runs=2, generations=3)
 @pytest.fixture(scope="module")
 def toy_ev(tmp_path_factory):
     cfg = _cfg(tmp_path_factory.mktemp("trials"), TOY)
-    return cfg, replay.make_evaluator(cfg)
+    return cfg, champions.make_evaluator(cfg)
 
 
 def _noisy(cfg, k: int = 3):
@@ -240,7 +239,7 @@ def test_a_validated_champion_is_the_best_generation_champion_on_fresh_draws(toy
         assert g == int(np.argmax(score))
         np.testing.assert_array_equal(c["final_genome"][0], evo.champions[i][g])
         np.testing.assert_array_equal(score, evo.validate(r, evo.champions[i]))  # determinism
-        champ = replay.select(tmp_path / "run", "adaptive", r.replicate)
+        champ = champions.select(tmp_path / "run", "adaptive", r.replicate)
         assert champ.fitness == evo.history[i, g, 0]  # the recorded fitness of that champion
     ev.configure(toy_ev[0])
 

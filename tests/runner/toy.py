@@ -40,12 +40,12 @@ def toy(
 
 def evolve(root, text: str):
     """(config, run directory path) of the toy ``text`` evolved in ``root/run`` by the
-    evaluator the replays use (``runner.see.replay.make_evaluator``: one per process)."""
+    evaluator the replays use (``runner.evolution.champions.make_evaluator``: one per process)."""
     from runner.config.schema import dump_config, load_config
+    from runner.evolution import champions
     from runner.evolution.evolve import Evolution
     from runner.progress import Progress
     from runner.rundir import RunDir, new_manifest
-    from runner.see import replay
 
     (root / "toy.toml").write_text(text)
     cfg = load_config(root / "toy.toml")
@@ -53,5 +53,5 @@ def evolve(root, text: str):
     rd.write_text("config.toml", dump_config(cfg))
     e = cfg.experiment
     rd.write_json("manifest.json", new_manifest(e.seed, e.kind, "toy", ["test"]))
-    Evolution(cfg, rd, Progress(quiet=True), evaluator=replay.make_evaluator(cfg)).run()
+    Evolution(cfg, rd, Progress(quiet=True), evaluator=champions.make_evaluator(cfg)).run()
     return cfg, rd.path

@@ -1,0 +1,14 @@
+"""The solver's default settings, without Taichi: the config loader (``runner.config``)
+reads them as the defaults of ``[physics]``, and ``cpg validate`` / ``cpg show`` must not
+import Taichi. ``physics.api`` takes them as its defaults."""
+
+from physics.model import BUILD_DEFAULTS
+
+FRICTION_MAX = 1e6  # "maximum friction" (ODE's dInfinity): no slipping at any load
+DEFAULT_ITERATIONS = 20  # PGS sweeps per step (measured in docs/physics.md)
+DEFAULT_BETA = 0.2  # Baumgarte factor: fraction of the penetration removed per step
+DEFAULT_SLOP = 5e-4  # m (and rad for limits): penetration left uncorrected, against jitter
+DEFAULT_CFM = 1e-9  # row regularisation (keeps redundant contact rows well posed)
+DEFAULT_MAX_CONTACTS = 64
+GRAVITY = -9.81  # m/s^2 along the world z (Sect. 5)
+DEFAULT_ARMATURE = BUILD_DEFAULTS["joint_armature"]  # kg m^2 per actuated hinge
