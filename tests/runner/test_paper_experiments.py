@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from runner import cli, report
+from runner import claims, cli
 from runner.config.schema import load_config, sweep_points
 from runner.experiments import paper
 
@@ -221,8 +221,8 @@ def test_resume_runs_only_the_points_not_done(toy_runs, tmp_path):
 # Verdict rules on hand-made results.
 
 
-def _run(results: dict, kind: str = "paper_evolution") -> report.Run:
-    return report.Run(Path("runs/x"), kind, results, {"argv": ["cpg", "run", "x.toml"]})
+def _run(results: dict, kind: str = "paper_evolution") -> claims.Run:
+    return claims.Run(Path("runs/x"), kind, results, {"argv": ["cpg", "run", "x.toml"]})
 
 
 def _row(**kw) -> dict:
@@ -291,7 +291,7 @@ def test_the_report_names_newer_runs_of_a_claim_than_the_one_it_cites(tmp_path, 
 
 def _verdict(claim: str, rows: list[dict], **extra) -> str:
     res = {"claim": claim, "rows": rows, "protocol": {"walker_distance": 1.0}, **extra}
-    return report.findings_of(_run(res))[-1].verdict
+    return claims.findings_of(_run(res))[-1].verdict
 
 
 @pytest.mark.parametrize(
@@ -329,22 +329,22 @@ def test_walking_rule(walkers, rhythmic, verdict):
         "points": [{"best": {"hip": {"rhythmic": rhythmic}}}],
         "protocol": {"walker_distance": 1.0},
     }
-    assert report.findings_of(_run(res))[0].verdict == verdict
+    assert claims.findings_of(_run(res))[0].verdict == verdict
 
 
 def test_a_run_that_changes_the_setup_is_labelled_a_variant():
     argv = ["cpg", "run", "x.toml", "--set", "evolution.runs=5", "--set",
             "physics.foot_segment_length=0.03", "--set=evolution.generations=3"]  # fmt: skip
-    run = report.Run(Path("runs/x"), "paper_evolution", {}, {"argv": argv})
+    run = claims.Run(Path("runs/x"), "paper_evolution", {}, {"argv": argv})
     assert run.setup_changes == ["physics.foot_segment_length=0.03"]
-    sized = report.Run(Path("runs/y"), "paper_evolution", {}, {"argv": argv[:5]})
+    sized = claims.Run(Path("runs/y"), "paper_evolution", {}, {"argv": argv[:5]})
     assert sized.setup_changes == []
     # the manifest's --set data wins over argv; a resumed run's are its first attempt's
     data = [{"key": "physics.foot_segment_length", "value": 0.1}]
-    stored = report.Run(Path("runs/z"), "paper_evolution", {}, {"argv": argv, "overrides": data})
+    stored = claims.Run(Path("runs/z"), "paper_evolution", {}, {"argv": argv, "overrides": data})
     assert stored.setup_changes == ["physics.foot_segment_length=0.1"]
     resumed = {"argv": ["cpg", "resume", "runs/z"], "previous_manifests": [{"overrides": data}]}
-    assert report.Run(Path("runs/z"), "paper_evolution", {}, resumed).setup_changes == [
+    assert claims.Run(Path("runs/z"), "paper_evolution", {}, resumed).setup_changes == [
         "physics.foot_segment_length=0.1"
     ]
 
@@ -391,7 +391,7 @@ def _table2(tmp_path, best: dict, p: float, averages=(0.05, 0.1, 0.15), average=
     rows += [f"{g},{0.1 * g},{a_r * g},{0.2 * g},{a_c * g},{0.3 * g},{a_a * g}" for g in range(8)]
     (tmp_path / "tables" / "fig5.csv").write_text("\n".join(rows) + "\n")
     res = {"strategies": strategies, "paper": paper, "tests": tests}
-    return report.Run(tmp_path, "table2_strategies", res, {})
+    return claims.Run(tmp_path, "table2_strategies", res, {})
 
 
 @pytest.mark.parametrize(
@@ -403,7 +403,7 @@ def _table2(tmp_path, best: dict, p: float, averages=(0.05, 0.1, 0.15), average=
     ],
 )
 def test_table2_and_fig5_rules(tmp_path, best, p, verdict):
-    found = {f.claim: f for f in report.findings_of(_table2(tmp_path, best, p))}
+    found = {f.claim: f for f in claims.findings_of(_table2(tmp_path, best, p))}
     assert found["Table 2"].verdict == verdict
     assert found["Fig. 5"].verdict == "reproduced"  # adaptive ahead at every quarter
     assert found["All adaptive individuals rhythmic (Sect. 7.1)"].verdict == "reproduced"
@@ -423,7 +423,7 @@ def test_table2_and_fig5_rules(tmp_path, best, p, verdict):
 def test_table2_reason_says_what_holds(tmp_path, average, p, reason):
     best = {"random": 1.0, "center_crossing": 2.0, "adaptive": 3.0}
     average = average and dict(zip(best, average, strict=True))
-    (found,) = [f for f in report.findings_of(_table2(tmp_path, best, p, average=average))
+    (found,) = [f for f in claims.findings_of(_table2(tmp_path, best, p, average=average))
                 if f.claim == "Table 2"]  # fmt: skip
     assert found.reason.split(" (Mann-Whitney p")[0] == reason
 
@@ -432,6 +432,6 @@ def test_fig5_needs_the_average_curves_ordered_too(tmp_path):
     """Best curves ordered but the adaptive population average lowest: partly."""
     best = {"random": 1.0, "center_crossing": 2.0, "adaptive": 3.0}
     run = _table2(tmp_path, best, 0.01, averages=(0.15, 0.1, 0.05))
-    found = {f.claim: f for f in report.findings_of(run)}
+    found = {f.claim: f for f in claims.findings_of(run)}
     assert found["Fig. 5"].verdict == "partly"
     assert "average curves are not" in found["Fig. 5"].reason
