@@ -16,6 +16,7 @@ from runner.config.loader import ConfigError
 from runner.config.schema import Config, dump_config, load_config, table_warnings
 from runner.progress import Progress
 from runner.rundir import CONFIG, MANIFEST, RESULTS, RunDir, new_manifest, now_iso
+from runner.taichi_env import init_taichi
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -49,8 +50,6 @@ def execute(
     """Run ``experiment`` in ``rundir``: config and manifest first (``overrides``: the
     ``--set`` of the run as data, ``runner.rundir.set_data``), results, timings and
     status after. Returns the exit status."""
-    from runner.taichi_env import init_taichi
-
     start = time.monotonic()
     rundir.write_text(CONFIG, dump_config(cfg))
     e = cfg.experiment
@@ -74,7 +73,7 @@ def execute(
         if not isinstance(results, Mapping):
             raise TypeError(f"experiment returned {type(results).__name__}, expected a dict")
         rundir.write_json(RESULTS, results)
-        from runner.see.recorders import record_after_run  # rerun loads only when needed
+        from runner.see.recorders import record_after_run  # deferred: imports rerun, matplotlib
 
         record_after_run(rundir, progress)
     except KeyboardInterrupt:

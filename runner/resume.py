@@ -17,7 +17,9 @@ import contextlib
 import json
 from pathlib import Path
 
+from runner import execute as run
 from runner.cluster import cli as cluster_cli
+from runner.experiments import resolve
 from runner.rundir import CONFIG, MANIFEST, RESULTS, RunDir
 
 CHECKPOINT = "checkpoint.npz"  # keep equal to runner.evolution.evolve.CHECKPOINT
@@ -47,9 +49,6 @@ def cmd_resume(args: argparse.Namespace) -> int:
 
 
 def _resume(args: argparse.Namespace, stack: contextlib.ExitStack) -> int:
-    from runner import execute as run
-    from runner.experiments import resolve
-
     path = Path(args.dir)
     if not (path / CONFIG).is_file():
         run.print_error(f"cpg: {path}: no {CONFIG}; not a run directory")

@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from runner.config.loader import parse_override
+
 MANIFEST = "manifest.json"
 CONFIG = "config.toml"
 RESULTS = "results.json"
@@ -303,8 +305,6 @@ def new_manifest(
 def set_data(sets: Sequence[str]) -> list[dict]:
     """``--set key=value`` strings as ``[{"key": dotted, "value": value}]`` (TOML values
     parsed; the loader has already refused malformed ones)."""
-    from runner.config.loader import parse_override
-
     out = []
     for text in sets:
         _, dotted, value = parse_override(text)

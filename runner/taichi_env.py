@@ -29,6 +29,7 @@ def init_taichi(threads: int = 0, quiet: bool = False) -> bool:
     """
     if quiet:
         os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
+    # deferred: imports Taichi, which prints its banner at import unless told otherwise above
     import taichi as ti
     from taichi.lang import impl
 

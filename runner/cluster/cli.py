@@ -8,7 +8,10 @@ import contextlib
 import dataclasses
 from collections.abc import Sequence
 
+from runner.config.loader import Source
 from runner.config.schema_execution import SCHEDULER_FORMS, parse_scheduler, with_execution
+from runner.execute import print_error
+from runner.experiments import EVOLUTION_KINDS
 
 FLAG = "--scheduler"
 KEY = "execution.scheduler"
@@ -26,7 +29,7 @@ def add_argument(p: argparse.ArgumentParser) -> None:
 
 def with_scheduler(cfg, scheduler: str):
     """``cfg`` with ``execution.scheduler`` replaced (ClusterError for a bad value)."""
-    from runner.cluster import client as cluster  # (the client imports Taichi: only to run)
+    from runner.cluster import client as cluster  # deferred: imports Taichi
 
     try:
         parse_scheduler(scheduler)
@@ -37,8 +40,6 @@ def with_scheduler(cfg, scheduler: str):
 
 def _where(key: str, flag: str | None, file: str, overrides: Sequence[str]) -> str:
     """Where the value of ``execution.<key>`` came from, as ``runner.config.loader`` names it."""
-    from runner.config.loader import Source
-
     dotted = f"execution.{key}"
     if flag and dotted == KEY:
         return FLAG
@@ -56,9 +57,7 @@ def open_or_report(
 ):
     """``cfg`` with ``--scheduler`` applied and its scheduler opened on ``stack``; None after
     printing the one-line error (the caller exits with status 2, nothing written)."""
-    from runner.cluster import client as cluster  # (the client imports Taichi: only to run)
-    from runner.execute import print_error
-    from runner.experiments import EVOLUTION_KINDS
+    from runner.cluster import client as cluster  # deferred: imports Taichi
 
     try:
         if flag:

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from runner.cluster import probe as cluster_probe
 from runner.config.schema_body import body_modules
 from runner.config.schema_execution import parse_scheduler
 from runner.evolution import champions
@@ -120,7 +121,7 @@ def session(execution, quiet: bool = False):
 def open_session(execution) -> Session:
     """A checked client of ``execution.scheduler`` (ClusterError when it cannot work)."""
     kind, arg = parse_scheduler(execution.scheduler)
-    from distributed import Client
+    from distributed import Client  # deferred: 0.4 s, only with a scheduler
 
     if kind == "local":
         if execution.dashboard and not _has_bokeh():
@@ -144,7 +145,7 @@ def open_session(execution) -> Session:
         info = client.scheduler_info(n_workers=-1)["workers"]
         s.nthreads = {a: w.get("nthreads", 1) for a, w in info.items()}
         s.dashboard = _dashboard(client, cluster, execution.dashboard)
-        from runner.cluster.worker import TaichiWorker
+        from runner.cluster.worker import TaichiWorker  # deferred: imports distributed
 
         client.register_plugin(TaichiWorker())
     except BaseException:
@@ -155,14 +156,14 @@ def open_session(execution) -> Session:
 
 def _has_bokeh() -> bool:
     try:
-        import bokeh  # noqa: F401
+        import bokeh  # noqa: F401 (deferred: optional, tried where it is used)
     except ImportError:
         return False
     return True
 
 
 def _local_cluster(n: int, dashboard: bool):
-    from distributed import LocalCluster
+    from distributed import LocalCluster  # deferred: 0.4 s, only with a scheduler
 
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")  # the workers inherit it
     return LocalCluster(
@@ -182,8 +183,6 @@ def _dashboard(client, cluster, on: bool) -> str | None:
     """The dashboard's address when the scheduler serves one."""
     if cluster is not None:
         return client.dashboard_link if on else None
-    from runner.cluster import probe as cluster_probe
-
     try:
         served = client.run_on_scheduler(cluster_probe.has_dashboard)
     except Exception:  # noqa: BLE001 (a scheduler may refuse it: then say nothing)
@@ -193,10 +192,9 @@ def _dashboard(client, cluster, on: bool) -> str | None:
 
 def _check_workers(client) -> dict:
     """describe() of every worker there now; ClusterError for one that cannot run ours."""
-    import cloudpickle
+    import cloudpickle  # deferred: comes with distributed, only with a scheduler
 
-    from runner.cluster import probe as cluster_probe
-    from runner.cluster.worker import describe, other_versions, versions
+    from runner.cluster.worker import describe, other_versions, versions  # deferred: distributed
 
     cloudpickle.register_pickle_by_value(cluster_probe)
     ours = versions(describe())
@@ -335,7 +333,7 @@ def _interrupted(progress, top, work: list[_Work]) -> None:
 
 def _evolve_on(s: Session, top, work: list[_Work], progress) -> list[dict]:
     """Every run as a Dask task; returns the tasks' records in run order."""
-    from runner.cluster.worker import describe, run_task, versions
+    from runner.cluster.worker import describe, run_task, versions  # deferred: distributed
 
     ours = versions(describe())
     top_path = Path(top.path).resolve()

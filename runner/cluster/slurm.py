@@ -23,7 +23,9 @@ import argparse
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from runner.config.loader import meta
+from runner.config import loader
+from runner.config.loader import ConfigError, meta
+from runner.execute import EXIT_OK, EXIT_USAGE, print_error
 
 PLACEHOLDER = "tcp://SCHEDULER:8786"  # the scheduler address of a printed job script
 
@@ -89,9 +91,7 @@ class ClusterFile:
 
 def load(path: str | Path) -> Slurm:
     """The ``[slurm]`` table of a cluster file (``runner.config.loader.ConfigError`` if bad)."""
-    from runner.config import loader as config
-
-    return config.load(path, ClusterFile).slurm
+    return loader.load(path, ClusterFile).slurm
 
 
 def job_kwargs(s: Slurm) -> dict:
@@ -128,7 +128,7 @@ class MissingJobqueue(ImportError):
 
 def _jobqueue():
     try:
-        import dask_jobqueue
+        import dask_jobqueue  # deferred: the optional extra, tried where it is used
     except ImportError as e:
         raise MissingJobqueue(
             "dask-jobqueue is not installed (the optional extra: pip install -e '.[cluster]')"
@@ -176,9 +176,6 @@ def _args_cluster_script(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_cluster_script(args: argparse.Namespace) -> int:
-    from runner.config.loader import ConfigError
-    from runner.execute import EXIT_OK, EXIT_USAGE, print_error
-
     try:
         s = load(args.file)
     except ConfigError as e:

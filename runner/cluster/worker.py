@@ -30,7 +30,11 @@ import time
 from concurrent.futures import Future
 from pathlib import Path
 
+import numpy
+from distributed import get_worker
 from distributed.diagnostics.plugin import WorkerPlugin
+
+from runner.taichi_env import init_taichi
 
 PACKAGES = ("runner", "ctrnn", "physics")
 
@@ -74,8 +78,6 @@ def taichi_thread() -> TaichiThread:
 
 def _init() -> None:
     """Taichi on the CPU, one thread, offline cache (idempotent)."""
-    from runner.taichi_env import init_taichi
-
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
     init_taichi(1, quiet=True)
 
@@ -111,8 +113,7 @@ _VERSIONS = ("code", "numpy", "taichi", "python")
 
 def describe() -> dict:
     """The versions that decide a run's bits, and this process's id."""
-    import numpy
-    import taichi
+    import taichi  # deferred: imports Taichi, after _init's ENABLE_TAICHI_HEADER_PRINT
 
     return {
         "code": _fingerprint(),
@@ -176,9 +177,7 @@ def run_task(
     client's ``expected`` (one that joined after the client checked the others).
     ``modules`` are imported first: those that registered the client's bodies
     (``runner.config.schema_body.body_modules``)."""
-    from distributed import get_worker
-
-    from runner.evolution import runs as evolution_runs
+    from runner.evolution import runs as evolution_runs  # deferred: imports Taichi
 
     for name in modules:
         importlib.import_module(name)

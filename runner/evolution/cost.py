@@ -82,6 +82,8 @@ def _per_biped(cfg) -> float:
     their constructors declare: they are built for 1 and 2 bipeds with Taichi's field
     constructors replaced by ``_FieldBytes``, so nothing is allocated and no Taichi
     runtime is needed."""
+    # deferred: Taichi and the containers below import it (cpg validate must not); mock is
+    # only for patching Taichi, and costs 20 ms (asyncio) at every CLI start
     from unittest import mock
 
     import taichi as ti
@@ -122,7 +124,7 @@ class _FieldBytes:
         self.bytes = 0
 
     def _add(self, entries: int, dtype, shape) -> None:
-        import taichi as ti
+        import taichi as ti  # deferred: imports Taichi
 
         size = {ti.f64: 8, ti.i64: 8, ti.u64: 8, ti.f32: 4, ti.i32: 4, ti.u32: 4}[dtype]
         shape = (shape,) if isinstance(shape, int) else tuple(shape or ())

@@ -36,6 +36,7 @@ import numpy as np
 import taichi as ti
 
 from ctrnn import kernels as ctrnn_kernels
+from ctrnn.settings import RULE_CODES
 from physics.contacts import func_ground_separation
 from physics.kinematics import func_forward_kinematics
 from physics.solver import func_step as physics_step
@@ -186,8 +187,6 @@ class EpisodeSettings:
     def values_from_config(cls, cfg, model) -> dict:
         """The settings of a config's ``[ctrnn]``, ``[coupling]``, ``[fitness]``,
         ``[physics]`` and ``[sensors]`` tables for the body ``model``."""
-        from ctrnn.settings import RULE_CODES
-
         net, coupling, fitness = cfg.ctrnn, cfg.coupling, cfg.fitness
         physics, sensors = cfg.physics, cfg.sensors
         names = list(model.body_name)

@@ -17,6 +17,7 @@ import numpy as np
 from ctrnn.fields import CTRNNFields
 from physics import api as physics_api
 from physics import settings as solver_settings
+from physics.model import build_model
 from runner.config.schema_sensors import MAX_SENSORS
 from runner.evolution import trials
 from runner.evolution.episode import (
@@ -52,8 +53,6 @@ def genome_ids(weight, tau, bias0) -> np.ndarray:
 
 def build_biped(physics_cfg):
     """The ``physics.model.BipedModel`` of a ``[physics]`` config table."""
-    from physics.model import build_model
-
     kwargs = dict(
         density=physics_cfg.density,
         mass_scale=physics_cfg.mass_scale,

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import ctrnn
-from runner.config.schema import dump_config, same_config
+from runner.config.schema import dump_config, same_config, steps
 from runner.config.schema_execution import without_execution
 from runner.evolution import ga, genome, trials
 from runner.evolution.episode import END_ERROR, END_HIGH, END_LOW, END_TIME
@@ -145,8 +145,6 @@ def speed_tracking(result: dict, cfg) -> np.ndarray:
 
 def network_steps(cfg) -> int:
     """Network steps of an episode: the warm-up, then ``ctrnn.net_steps`` per physics step."""
-    from runner.config.schema import steps
-
     c, f = cfg.ctrnn, cfg.fitness
     return f.warmup_steps + steps(f.episode, cfg.physics.dt) * c.net_steps
 

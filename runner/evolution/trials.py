@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from runner.config.schema import steps
 from runner.config.schema_perturbation import JITTER_CLIP
 
 STREAM_TRAINING = 0x5452  # "TR"
@@ -138,8 +139,6 @@ def draw(words, model, pert, slope_deg: float, dt: float, n_steps: int) -> Draws
 
 
 def _draws(cfg, model, keys) -> Draws:
-    from runner.config.schema import steps
-
     p = cfg.physics
     slope, n_steps = p.ground_profile.slope_at(0.0), steps(cfg.fitness.episode, p.dt)
     return Draws.concat([draw(w, model, cfg.perturbation, slope, p.dt, n_steps) for w in keys])

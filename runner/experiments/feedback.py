@@ -40,6 +40,8 @@ from runner.evolution.evolve import Evolution, expand_runs
 from runner.measure import gait
 from runner.measure.stats import mann_whitney_u
 from runner.rundir import RESULTS, RunDir
+from runner.see import recording
+from runner.see.plotting import plt, save
 
 REPLAYS = "replays"
 TRANSITION = "transition"
@@ -234,8 +236,6 @@ def write_tables(rundir, cfg, rows, summary, tests) -> None:
 def draw(rundir, cfg, rows) -> None:
     """``figures/feedback_distance``: every champion's distance, by condition (groups) and
     controller (colours), with each cell's median."""
-    from runner.see.plotting import plt, save
-
     f = cfg.feedback
     fig, ax = plt.subplots(figsize=(1.6 + 1.5 * len(f.tests), 3.6))
     width = 0.8 / len(f.controllers)
@@ -256,8 +256,6 @@ def draw(rundir, cfg, rows) -> None:
 
 def record_best(rundir, point, rows: list[dict]) -> None:
     """The controller's best champion on the transition terrain, recorded."""
-    from runner.see import recording
-
     cells = [r for r in rows if r["condition"] == TRANSITION]
     if not cells:
         return

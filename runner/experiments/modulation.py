@@ -33,6 +33,8 @@ from runner.evolution import champions, frames
 from runner.evolution.evolve import score, segment_walked
 from runner.evolution.evolve import segments as segments_of
 from runner.measure import analysis, gait
+from runner.see import recording
+from runner.see.plotting import plt, save
 
 MIN_WINDOW_S = 1.0  # s: a shorter window (a fall soon after a change) gives no numbers
 
@@ -192,8 +194,6 @@ def settle_steps(steps, start: int, end: int, tolerance: float) -> int | None:
 
 
 def _record(rundir, name, schedule, model, traj, cfg, row) -> None:
-    from runner.see import recording
-
     rrd = rundir.file(f"replays/{name}__{schedule}.rrd")
     text = (
         f"# {name} under coef {row['label']}\n\ngait: {row['gait_class']}, "
@@ -327,8 +327,6 @@ def write_tables(rundir, cfg, constants: list[dict], schedules: list[dict]) -> N
 def draw_vs_coef(rundir, constants: list[dict]) -> None:
     """Cadence, speed and hip period against a constant coef, one line per champion
     (filled markers: walker at that coef)."""
-    from runner.see.plotting import plt, save
-
     keys = (
         ("cadence_per_min", "cadence (steps/min)"),
         ("speed_m_s", "forward speed (m/s)"),
@@ -360,8 +358,6 @@ def draw_vs_coef(rundir, constants: list[dict]) -> None:
 def draw_transition(rundir, name, cfg, model, traj, schedule: CoefSchedule, row) -> None:
     """Node outputs, steps per foot, and COM speed with coef, around the schedule's first
     change (from 3 s before it to 5 s after)."""
-    from runner.see.plotting import plt, save
-
     dt = cfg.physics.dt
     change = schedule.times[1] if len(schedule.times) > 1 else 0.0
     last = len(traj.com) - 1

@@ -43,6 +43,7 @@ from runner.evolution.evolve import Evolution, expand_runs
 from runner.experiments import table2
 from runner.measure import analysis, gait, robustness, trajectory
 from runner.see import figures, figures_evolution, replay
+from runner.see.recording import node_groups
 
 REPLAYS = "replays"
 
@@ -130,8 +131,6 @@ def champion_measures(cfg, run_dir, run_spec, evaluator) -> dict:
 def _groups(model) -> dict[str, list[int]]:
     """Hip and knee nodes (``runner.see.recording.node_groups``); a body without hips (the
     test chain) has all its nodes as "hip" and none as "knee"."""
-    from runner.see.recording import node_groups
-
     g = node_groups(model)
     if not g["hip"]:
         return {"hip": list(range(model.n_joints)), "knee": [], "other": []}

@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from runner.experiments import paper
+from runner.see.plotting import plt, save
 
 RESPONSES = (
     ("best_mean", "best fitness (m)"),
@@ -171,8 +172,6 @@ def write_effects(rundir, cfg, rows: list[dict], effects: list[dict]) -> None:
 
 def draw_effects(rundir, effects: list[dict]) -> None:
     """One panel per response: each key's level means, joined (a main-effects plot)."""
-    from runner.see.plotting import plt, save
-
     if not effects:
         return
     fig, axes = plt.subplots(

@@ -25,7 +25,7 @@ from runner.cluster import client as cluster
 from runner.config.schema_modulation import coef_label
 from runner.evolution import champions, frames
 from runner.evolution.evolve import HISTORY_COLUMNS, Evolution
-from runner.measure import robustness, stats
+from runner.measure import gait, robustness, stats
 from runner.see import figures_evolution
 
 PAPER = {  # Table 2: mean and standard deviation over 50 runs at generation 120
@@ -186,8 +186,6 @@ def champion_gaits(evolution: Evolution, progress) -> dict[str, list[dict]]:
 def report(rundir, evolution: Evolution, progress) -> dict:
     """Tables, Fig. 5 and the content of results.json, from the history (and the
     champions' gaits, from one replayed episode each)."""
-    from runner.measure import gait
-
     summary = summarise(evolution)
     for strategy, gaits in champion_gaits(evolution, progress).items():
         classes = gait.counts([g["gait_class"] for g in gaits])

@@ -63,7 +63,7 @@ def at(cfg, kind: str, size: float):
 def replay_gaits(cfg, champ, evaluator, n: int, seed: int) -> list[dict]:
     """The gaits (``runner.evolution.frames.gait_of``) of ``n`` replays of ``champ`` under
     held-out draws ``0 .. n-1`` of ``cfg``'s perturbations (seed ``seed``)."""
-    from runner.evolution import frames
+    from runner.evolution import frames  # deferred: imports Taichi
 
     draws = trials.heldout(cfg, evaluator.model, seed, n)
     out = []

@@ -28,7 +28,13 @@ import sys
 import tempfile
 from pathlib import Path
 
+from runner import saved
+from runner.config.loader import ConfigError
+from runner.config.schema import load_config
 from runner.measure import robustness
+from runner.progress import Progress
+from runner.rundir import RunDir
+from runner.taichi_env import init_taichi
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 DEFAULT_NOISE = "1e-6,1e-4,1e-2"
@@ -83,9 +89,7 @@ def sizes_of(a: argparse.Namespace) -> list[tuple[str, float]]:
 
 def champions_of(target: Path) -> list[tuple[str, object, object]]:
     """(name, config, Champion) of every champion of ``target``."""
-    from runner import saved
-    from runner.config.schema import load_config
-    from runner.evolution import champions
+    from runner.evolution import champions  # deferred: imports Taichi
 
     if target.is_file():
         cfg, champ, _ = champions.load_champion_file(target)
@@ -111,8 +115,6 @@ def champions_of(target: Path) -> list[tuple[str, object, object]]:
 
 
 def out_dir(a: argparse.Namespace, target: Path) -> Path:
-    from runner import saved
-
     if a.out:
         return Path(a.out)
     if target.is_dir() and any(target.rglob(saved.CHAMPIONS)):
@@ -122,9 +124,9 @@ def out_dir(a: argparse.Namespace, target: Path) -> Path:
 
 def measure_here(champs, sizes, trials: int, seed: int, progress) -> list[dict]:
     """Rows of every champion under this process's fast-math setting."""
-    from taichi.lang import impl
+    from taichi.lang import impl  # deferred: imports Taichi
 
-    from runner.evolution import champions
+    from runner.evolution import champions  # deferred: imports Taichi
 
     fast_math = bool(impl.current_cfg().fast_math)
     rows = []
@@ -177,7 +179,7 @@ def table(rows: list[dict]) -> str:
 
 def figure(rundir, rows: list[dict]) -> None:
     """Robustness curves: the walking fraction against the size, a panel per perturbation."""
-    from runner.see.plotting import plt, save
+    from runner.see.plotting import plt, save  # deferred: matplotlib takes 0.45 s to import
 
     kinds = [k for k in robustness.KINDS if any(r["perturbation"] == k for r in rows)]
     fig, axes = plt.subplots(1, len(kinds), figsize=(4.2 * len(kinds) + 2.0, 3.4), squeeze=False)
@@ -208,11 +210,6 @@ def figure(rundir, rows: list[dict]) -> None:
 
 
 def cmd(a: argparse.Namespace) -> int:
-    from runner.config.loader import ConfigError
-    from runner.progress import Progress
-    from runner.rundir import RunDir
-    from runner.taichi_env import init_taichi
-
     target = Path(a.target)
     try:
         if a.trials < 1:

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from physics.model import build_model
+
 
 @dataclass(frozen=True)
 class BipedTrajectory:
@@ -148,8 +150,6 @@ def save(rundir, name: str, model, traj: BipedTrajectory, **meta) -> Path:
 
 def load(path: str | Path):
     """(model, trajectory, meta) from a file written by ``save``."""
-    from physics.model import build_model
-
     with np.load(path, allow_pickle=False) as f:
         data = {k: f[k] for k in f.files}
     model = build_model(**json.loads(str(data.pop("model_params"))))

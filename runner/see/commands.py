@@ -23,7 +23,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-from runner.see.screenshot import rerun_command
+from runner import saved
+from runner.config.loader import ConfigError
+from runner.measure import robustness
+from runner.rundir import RunDir
+from runner.see.screenshot import HeadlessViewer, ViewerUnavailable, rerun_command
+from runner.taichi_env import init_taichi
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -41,8 +46,7 @@ def _args_figures(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
-    from runner import saved
-    from runner.see import figures
+    from runner.see import figures  # deferred: imports matplotlib
 
     try:
         written, skipped = figures.regenerate(args.dir)
@@ -97,8 +101,7 @@ def recordings_of(target: str | Path) -> list[Path]:
     """The ``.rrd`` files to open for a run directory or file. A run directory
     gets its ``recording.rrd`` (written from saved data when absent) and its
     ``replays/*.rrd``. Raises ``saved.MissingData`` when there is nothing to show."""
-    from runner import saved
-    from runner.see import recorders
+    from runner.see import recorders  # deferred: imports rerun and matplotlib
 
     target = Path(target)
     if target.is_file():
@@ -139,8 +142,6 @@ def how_to_connect(port: int, web_port: int) -> str:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from runner import saved
-
     try:
         files = recordings_of(args.target)
     except saved.MissingData as e:
@@ -165,8 +166,6 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def _screenshot(files, args: argparse.Namespace) -> int:
-    from runner.see.screenshot import HeadlessViewer, ViewerUnavailable
-
     try:
         w, h = (int(v) for v in args.size.lower().split("x"))
     except ValueError:
@@ -219,7 +218,7 @@ def _args_replay(p: argparse.ArgumentParser) -> None:
 
 def _replay_sets(args) -> list[str]:
     """A replay's ``--set`` overrides: the shorthands' first, then ``--set``'s (which win)."""
-    from runner.see import replay
+    from runner.see import replay  # deferred: imports Taichi
 
     return replay.replay_overrides(args.mass_scale, args.slope, args.seconds) + args.set
 
@@ -227,7 +226,7 @@ def _replay_sets(args) -> list[str]:
 def _champion_and_config(args, generation: int | None = None):
     """(champion, config) that a replay of ``args.dir`` will use (``args.set`` applied);
     raises the loaders' errors."""
-    from runner.evolution import champions
+    from runner.evolution import champions  # deferred: imports Taichi
 
     sets = getattr(args, "set", [])
     if Path(args.dir).is_file():
@@ -239,9 +238,7 @@ def _champion_and_config(args, generation: int | None = None):
 
 def _load_or_report(command: str, load):
     """``load()``, or None after printing its error (a bad directory, champion or config)."""
-    from runner import saved
-    from runner.config.loader import ConfigError
-    from runner.evolution.champions import ChampionError
+    from runner.evolution.champions import ChampionError  # deferred: imports Taichi
 
     try:
         return load()
@@ -254,8 +251,7 @@ def _load_or_report(command: str, load):
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from runner.see import replay
-    from runner.taichi_env import init_taichi
+    from runner.see import replay  # deferred: imports Taichi
 
     args.set = _replay_sets(args)
     loaded = _load_or_report("replay", lambda: _champion_and_config(args))
@@ -314,12 +310,7 @@ def _fmt_period(period) -> str:
 
 
 def cmd_champion(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from runner.evolution import champions, frames
-    from runner.measure import robustness
-    from runner.rundir import RunDir
-    from runner.taichi_env import init_taichi
+    from runner.evolution import champions, frames  # deferred: import Taichi
 
     out = Path(args.out)
     if out.suffix != ".toml":

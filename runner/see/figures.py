@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from runner import saved
+from runner.rundir import RunDir
 from runner.see.plotting import FORMATS, plt, save
 
 
@@ -144,12 +145,11 @@ def regenerate(path) -> tuple[list[Path], list[tuple[str, str]]]:
     Returns (files written, [(figure, reason skipped)]). Raises
     ``saved.MissingData`` when ``path`` names no experiment kind.
     """
-    from runner.rundir import RunDir
-
     rundir = RunDir(path)
     written, skipped = [], []
     todo = list(FIGURES.get(saved.kind(path), []))
     if saved.has_evolution(path):
+        # deferred: its node_groups import brings rerun (0.4 s), which the other kinds' do not
         from runner.see import figures_evolution
 
         todo += figures_evolution.figures_of(path)

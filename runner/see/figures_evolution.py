@@ -18,10 +18,13 @@ metadata).
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 
 from physics.model import quat_to_mat
+from runner import saved
+from runner.measure import trajectory
 from runner.see.plotting import plt, save
 from runner.see.recording import node_groups
 
@@ -245,11 +248,6 @@ def figures_of(path) -> list[tuple[str, object]]:
     """(name, draw(rundir)) of every figure the saved evolution data allows:
     Fig. 5 (or Fig. 10 for a coef sweep), a gait filmstrip per replay, and
     Fig. 9 when replays of two or more ``coef`` values are saved."""
-    from pathlib import Path
-
-    from runner import saved
-    from runner.measure import trajectory
-
     path = Path(path)
     out = []
 

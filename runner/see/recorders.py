@@ -24,6 +24,7 @@ lays out its figure:
 from __future__ import annotations
 
 import re
+import traceback
 from collections.abc import Callable
 from pathlib import Path
 
@@ -348,8 +349,6 @@ def record_after_run(rundir, progress) -> None:
     the phase ``recording``. A failure is reported (traceback in
     ``recording-error.log``) but does not fail the run: the data is saved and
     ``cpg view DIR`` retries."""
-    import traceback
-
     try:
         recorder = recorder_for(rundir.path)
     except saved.MissingData:

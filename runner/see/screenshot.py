@@ -31,7 +31,7 @@ def rerun_command() -> list[str]:
     reach it, not a Python wrapper), else the CLI next to this Python, else on
     PATH, else ``python -m rerun``."""
     try:
-        import rerun_cli
+        import rerun_cli  # deferred: an optional package, tried where it is used
 
         exe = Path(rerun_cli.__file__).parent / "rerun"
         if exe.is_file():
@@ -110,7 +110,7 @@ class HeadlessViewer:
         return text
 
     def _start(self) -> None:
-        from rerun.experimental import ViewerClient
+        from rerun.experimental import ViewerClient  # deferred: rerun takes 0.4 s to import
 
         env = dict(os.environ)
         runtime = Path(self._tmp.name) / "xdg"
