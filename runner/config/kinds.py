@@ -49,6 +49,9 @@ TABLES: dict[str, tuple[str, ...]] = {
     "modulation": ("modulation",),  # the champions bring their own configs
     "feedback": EVOLUTION_TABLES + ("feedback",),
 }
+# A key of a table a kind reads that has no effect on some kinds, or under some values of
+# other keys, says so where it is declared (``no_effect`` in its field's metadata,
+# runner.config.no_effect); a file or --set that gives it then gets a warning line.
 
 # Kinds that run episodes of a body (where a coef schedule acts).
 EPISODE_KINDS: tuple[str, ...] = EVOLUTION_KINDS + ("modulation",)

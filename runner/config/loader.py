@@ -73,6 +73,8 @@ class Meta:
         choices: valid values of a string; any iterable, evaluated at load time
             (so a registry dict can be passed and its keys are the choices).
         increasing: a tuple of numbers must be strictly increasing (a range).
+        no_effect: the settings under which the key does nothing, for the warnings
+            (``runner.config.no_effect.NoEffect``; the loader does not read them).
     """
 
     doc: str
@@ -83,6 +85,7 @@ class Meta:
     lt: float | None = None
     choices: Iterable[str] | Callable[[], Iterable[str]] | None = None
     increasing: bool = False
+    no_effect: tuple = ()
 
     def valid_choices(self) -> tuple[str, ...] | None:
         if self.choices is None:
@@ -101,9 +104,10 @@ def meta(
     lt: float | None = None,
     choices: Iterable[str] | Callable[[], Iterable[str]] | None = None,
     increasing: bool = False,
+    no_effect: tuple = (),
 ) -> dict[str, Meta]:
     """Field metadata for ``dataclasses.field(metadata=meta(...))``."""
-    return {"cfg": Meta(doc, unit, ge, gt, le, lt, choices, increasing)}
+    return {"cfg": Meta(doc, unit, ge, gt, le, lt, choices, increasing, tuple(no_effect))}
 
 
 _NO_META = Meta(doc="")

@@ -15,27 +15,29 @@ import dataclasses
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
 
 from ctrnn.settings import ADAPTATION_RULES
 from ctrnn.settings import Settings as _CTRNNSettings
 from runner.config import loader as _config
+from runner.config import no_effect
 from runner.config import sweep as config_sweep
 from runner.config.kinds import EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS, TABLES
 from runner.config.loader import meta
+from runner.config.no_effect import inert_on, inert_with
 from runner.config.schema_body import Physics
+from runner.config.schema_evolution import Analysis, Coupling, Evolution, Fitness
 from runner.config.schema_execution import Execution
 from runner.config.schema_modulation import CoefSchedule, Modulation, as_schedule, speeds_per_knot
 from runner.config.schema_networks import NTU as _NTU
 from runner.config.schema_networks import Census, CensusSetting, Fig1, Fig2  # noqa: F401 (re-exported)
 from runner.config.schema_perturbation import Perturbation, Robustness
 from runner.config.schema_sensors import Feedback, Sensors
-from runner.config.strategies import STRATEGIES
-from runner.experiments import ignored_keys
 
 _CTRNN_DEFAULTS = _CTRNNSettings()  # ctrnn owns the defaults of dt and coef
 MAX_EPISODE_STEPS = 2**30  # physics steps; warm-up and launch bounds add to it in int32
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
+_REPLAYS = "replays of committed champions: nothing is drawn"
+_NETWORK_STUDIES = ("fig1_initial_conditions", "fig2_noise", "oscillation_census")
 
 
 @dataclass(frozen=True)
@@ -49,7 +51,14 @@ class Experiment:
         default="",
         metadata=meta(doc="run name, used for the run directory (default: the TOML file's stem)"),
     )
-    seed: int = field(default=0, metadata=meta(doc="experiment seed; runs derive theirs", ge=0))
+    seed: int = field(
+        default=0,
+        metadata=meta(
+            doc="experiment seed; runs derive theirs",
+            ge=0,
+            no_effect=[inert_on("modulation", why=_REPLAYS)],
+        ),
+    )
     threads: int = field(default=0, metadata=meta(doc="CPU threads for Taichi, 0 = all", ge=0))
     sweep_zip: tuple[tuple[str, ...], ...] = field(
         default=(),
@@ -62,7 +71,14 @@ class Experiment:
         default="",
         metadata=meta(
             doc="a named reading laid over this file before --set (runner/config/profiles.py): "
-            "experiments/profiles/<profile>.toml, e.g. walkable; empty: none"
+            "experiments/profiles/<profile>.toml, e.g. walkable; empty: none",
+            no_effect=[
+                inert_on(
+                    "modulation",
+                    why="the champion files bring their resolved configs; no profile is laid "
+                    "over them",
+                )
+            ],
         ),
     )
     resolved: bool = field(
@@ -96,6 +112,9 @@ class CTRNN:
             doc="neurons per network (kernels unroll over neurons: compile time grows as N^2)",
             ge=1,
             le=16,
+            no_effect=[
+                inert_on("oscillation_census", why="each census.settings entry gives its n_neurons")
+            ],
         ),
     )
     dt: float = field(default=_CTRNN_DEFAULTS.dt, metadata=meta(doc="Euler step", unit=_NTU, gt=0))
@@ -103,11 +122,32 @@ class CTRNN:
         default=16.0, metadata=meta(doc="weights drawn/decoded in +-weight_range", gt=0)
     )
     bias_range: float = field(
-        default=16.0, metadata=meta(doc="biases drawn/decoded in +-bias_range", gt=0)
+        default=16.0,
+        metadata=meta(
+            doc="biases drawn/decoded in +-bias_range",
+            gt=0,
+            no_effect=[
+                inert_with(
+                    "ctrnn.clip_bias",
+                    False,
+                    kinds=("fig1_initial_conditions", "fig2_noise"),
+                    why="the biases come from Eq. 2; the range clips them only with "
+                    "ctrnn.clip_bias",
+                )
+            ],
+        ),
     )
     tau_range: tuple[float, float] = field(
         default=(0.5, 5.0),
-        metadata=meta(doc="time constants in [lo, hi]", unit=_NTU, gt=0, increasing=True),
+        metadata=meta(
+            doc="time constants in [lo, hi]",
+            unit=_NTU,
+            gt=0,
+            increasing=True,
+            no_effect=[
+                inert_on("oscillation_census", why="each census.settings entry gives its tau_range")
+            ],
+        ),
     )
     adaptation: str = field(
         default="literal",
@@ -128,7 +168,18 @@ class CTRNN:
     )
     clip_bias: bool = field(default=False, metadata=meta(doc="clip adapted biases to +-bias_range"))
     noise_variance: float = field(
-        default=0.0, metadata=meta(doc="variance of Gaussian node noise per step", ge=0)
+        default=0.0,
+        metadata=meta(
+            doc="variance of Gaussian node noise per step",
+            ge=0,
+            no_effect=[
+                inert_on(
+                    "fig1_initial_conditions", why="Fig. 1 is noise-free; fig2_noise adds the noise"
+                ),
+                inert_on("fig2_noise", why="fig2.variances gives the noise"),
+                inert_on("oscillation_census", why="the census is noise-free"),
+            ],
+        ),
     )
     net_steps: int = field(
         default=1,
@@ -137,6 +188,9 @@ class CTRNN:
             "gives one iteration each; 2 runs the rhythm twice as fast against the body)",
             ge=1,
             le=10,
+            no_effect=[
+                inert_on(*_NETWORK_STUDIES, why="CTRNN steps per physics step: an episode setting")
+            ],
         ),
     )
 
@@ -149,219 +203,6 @@ class CTRNN:
     def coef0(self) -> float:
         """coef at the episode's start (and of the network-only studies)."""
         return self.schedule.values[0]
-
-
-@dataclass(frozen=True)
-class Evolution:
-    """The genetic algorithm (Sect. 6) and the runs of an experiment (Sect. 7.1)."""
-
-    strategies: tuple[str, ...] = field(
-        default=tuple(STRATEGIES),
-        metadata=meta(doc="genome strategies compared (Sect. 7.1)", choices=STRATEGIES),
-    )
-    runs: int = field(default=50, metadata=meta(doc="independent GA runs per strategy", ge=1))
-    population: int = field(default=100, metadata=meta(doc="individuals per run", ge=2))
-    generations: int = field(default=120, metadata=meta(doc="generations per run", ge=1))
-    truncation: float = field(
-        default=0.25,
-        metadata=meta(doc="fraction of best individuals replicated into the next", gt=0, le=1),
-    )
-    elite: int = field(default=1, metadata=meta(doc="best individuals copied unchanged", ge=0))
-    mutation: Literal["gene", "vector"] = field(
-        default="gene",
-        metadata=meta(
-            doc="gene: each gene mutated with mutation_probability; vector: one Gaussian "
-            "displacement of the whole genome (Mathayomchan & Beer 2002)"
-        ),
-    )
-    mutation_variance: float = field(
-        default=0.05, metadata=meta(doc="variance of the Gaussian displacement (sigma^2)", gt=0)
-    )
-    mutation_probability: float = field(
-        default=0.1,
-        metadata=meta(doc="per-gene mutation probability (mutation = gene)", gt=0, le=1),
-    )
-    bounds: Literal["clip", "reflect"] = field(
-        default="reflect", metadata=meta(doc="how mutated genes are kept in [-1, 1]")
-    )
-    batch_bipeds: int = field(
-        default=2400,
-        metadata=meta(
-            doc="bipeds per kernel launch: the field capacity, kept fixed so that the compiled "
-            "kernel is reused (offline cache) whatever the experiment's size",
-            ge=1,
-        ),
-    )
-
-    def check(self) -> list[tuple[str, str]]:
-        errors = []
-        if not self.strategies:
-            errors.append(("strategies", "must not be empty"))
-        elif len(set(self.strategies)) != len(self.strategies):
-            errors.append(("strategies", f"must not repeat, got {list(self.strategies)}"))
-        if self.elite >= self.population:
-            errors.append(("elite", f"must be < population = {self.population}, got {self.elite}"))
-        return errors
-
-    @property
-    def n_parents(self) -> int:
-        """Individuals replicated into the next generation: round(truncation * population)."""
-        return max(1, int(round(self.truncation * self.population)))
-
-
-@dataclass(frozen=True)
-class Fitness:
-    """Fitness: distance walked forward in a given time (Sect. 6)."""
-
-    episode: float = field(default=8.0, metadata=meta(doc="evaluated time", unit="s", gt=0))
-    warmup_steps: int = field(
-        default=100,
-        metadata=meta(doc="network steps before it takes the joints (biped held)", ge=0),
-    )
-    height_lo: float = field(
-        default=0.9,
-        metadata=meta(doc="episode ends when the COM height falls below this fraction", ge=0),
-    )
-    height_hi: float = field(
-        default=1.1,
-        metadata=meta(doc="episode ends when the COM height rises above this fraction", gt=0),
-    )
-    height_of: Literal["com", "base"] = field(
-        default="com",
-        metadata=meta(
-            doc="whose height the band checks: com (the whole body's centre of mass) or base "
-            "(the hip or trunk body's own centre of mass, as ODE's body position)"
-        ),
-    )
-    on_termination: Literal["distance", "zero"] = field(
-        default="distance",
-        metadata=meta(
-            doc="score of an episode ended by the height bounds: the distance walked so far, or 0"
-        ),
-    )
-    kind: Literal["distance", "speed_tracking"] = field(
-        default="distance",
-        metadata=meta(
-            doc="distance: the forward distance walked (Sect. 6); speed_tracking: follow "
-            "target_speed through the segments of the ctrnn.coef schedule, score = sum over "
-            "segments of v T - |d - v T| (d walked, v T commanded; the commanded distance "
-            "when followed exactly)"
-        ),
-    )
-    target_speed: tuple[float, ...] = field(
-        default=(),
-        metadata=meta(
-            doc="speed_tracking: the commanded forward speed in each segment of the ctrnn.coef "
-            "schedule, one per knot",
-            unit="m/s",
-            ge=0,
-        ),
-    )
-    trials: int = field(
-        default=1,
-        metadata=meta(
-            doc="episodes per genome, each under its own draw of the perturbations "
-            "(ctrnn.noise_variance, [perturbation]); every genome of a generation gets the same "
-            "draws, each generation new ones (runner.evolution.trials)",
-            ge=1,
-        ),
-    )
-    aggregate: Literal["mean", "min", "quantile"] = field(
-        default="mean",
-        metadata=meta(doc="a genome's fitness from its trials' scores: mean, min or quantile"),
-    )
-    quantile: float = field(
-        default=0.25,
-        metadata=meta(doc="aggregate = quantile: which quantile of the trials' scores", ge=0, le=1),
-    )
-
-    def check(self) -> list[tuple[str, str]]:
-        errors = []
-        if self.height_hi <= self.height_lo:
-            errors.append(
-                ("height_hi", f"must be > height_lo = {self.height_lo}, got {self.height_hi}")
-            )
-        if self.kind == "speed_tracking" and not self.target_speed:
-            errors.append(
-                ("target_speed", "fitness.kind = 'speed_tracking' needs one speed per knot")
-            )
-        if self.kind != "speed_tracking" and self.target_speed:
-            errors.append(("target_speed", "acts only with fitness.kind = 'speed_tracking'"))
-        return errors
-
-
-@dataclass(frozen=True)
-class Coupling:
-    """Neuron outputs to joint motors, one neuron per joint (Sect. 5, Fig. 4)."""
-
-    mapping: Literal["velocity", "servo", "servo_stand", "spring"] = field(
-        default="servo",
-        metadata=meta(
-            doc="velocity: target rate = max_velocity (2 o - 1); servo: target angle "
-            "lo + o (hi - lo), rate = gain (target - q) clamped to +-max_velocity; "
-            "servo_stand: the servo with o = 1/2 at the standing pose (q = 0), linear from "
-            "lo to 0 and from 0 to hi; spring: a torsional spring-damper toward the servo's "
-            "target angle (stiffness, damping), torque bounded by physics.motor_max_torque"
-        ),
-    )
-    max_velocity: float = field(
-        default=6.0, metadata=meta(doc="largest commanded joint rate", unit="rad/s", gt=0)
-    )
-    gain: float = field(
-        default=10.0, metadata=meta(doc="servo gain (mapping = servo)", unit="1/s", gt=0)
-    )
-    stiffness: float = field(
-        default=100.0,
-        metadata=meta(doc="spring stiffness (mapping = spring)", unit="N m/rad", gt=0),
-    )
-    damping: float = field(
-        default=1.0,
-        metadata=meta(doc="spring damping (mapping = spring)", unit="N m s/rad", ge=0),
-    )
-
-
-@dataclass(frozen=True)
-class Analysis:
-    """What the paper experiments measure on evolved champions (Sect. 7.1 end, 7.2)."""
-
-    claim: Literal["", "fig6", "fig7", "fig8", "fig9", "fig10", "mass"] = field(
-        default="",
-        metadata=meta(doc="the paper's claim this run tests (cpg report); empty: none"),
-    )
-    walker_distance: float = field(
-        default=2.0,
-        metadata=meta(
-            doc="a champion is a walker when its episode runs all of fitness.episode inside "
-            "the height band, with walker_steps alternating steps, and walks at least this far",
-            unit="m",
-            ge=0,
-        ),
-    )
-    walker_steps: int = field(
-        default=6,
-        metadata=meta(
-            doc="alternating steps (touchdowns) a walker needs (runner.measure.gait)", ge=1
-        ),
-    )
-    lunge_distance: float = field(
-        default=0.25,
-        metadata=meta(
-            doc="an episode ended early by the band after at least this far is a lunger, "
-            "short of it a faller",
-            unit="m",
-            ge=0,
-        ),
-    )
-    replay_frames: bool = field(
-        default=True,
-        metadata=meta(
-            doc="replay each point's best champion frame by frame (gait filmstrip, the body's "
-            "cycle; costs episode^2 / 2 physics steps)"
-        ),
-    )
-    snapshots: int = field(
-        default=8, metadata=meta(doc="poses in a gait filmstrip (Figs. 6-8)", ge=1, le=40)
-    )
 
 
 @dataclass(frozen=True)
@@ -564,9 +405,9 @@ def load_config(
 
 def table_warnings(path: str | Path, cfg: Config, overrides=()) -> list[str]:
     """One line per table that the file (or a --set) gives and ``cfg.experiment.kind``
-    does not read (``runner.experiments.TABLES``), and per key it gives that the kind
-    does not use (``runner.experiments.IGNORED``): it has no effect. None for a resolved
-    config (a run's config.toml holds every table and key)."""
+    does not read (``runner.config.kinds.TABLES``), and per key it gives that has no effect
+    under ``cfg`` (the ``no_effect`` declarations of the fields, ``runner.config.no_effect``).
+    None for a resolved config (a run's config.toml holds every table and key)."""
     kind = cfg.experiment.kind
     reads = TABLES.get(kind)
     if cfg.experiment.resolved or reads is None:  # (a kind registered without its tables)
@@ -583,15 +424,12 @@ def table_warnings(path: str | Path, cfg: Config, overrides=()) -> list[str]:
         if t in given and t not in reads
     ]
     # A swept config: a key is unused when no point of the sweep uses it.
-    unused = [ignored_keys(kind, point) for _, point in sweep_points(cfg)]
-    for key, why in unused[0].items():
-        if any(key not in u for u in unused[1:]):
-            continue
+    points = [point for _, point in sweep_points(cfg)]
+    declared = no_effect.declarations(Config, ("experiment", *reads))
+    for key, reason in no_effect.unused(points, declared).items():
         table, _, name = key.partition(".")
         if key in set_keys or name in (raw.get(table) or {}):
-            lines.append(
-                f"{path}: warning: {key} has no effect on experiment.kind {kind!r} ({why})"
-            )
+            lines.append(f"{path}: warning: {key} has no effect{reason}")
     return lines
 
 

@@ -9,7 +9,9 @@ from typing import Any, Literal
 from physics import settings as _solver
 from physics.ground import Ground
 from physics.model import BUILD_DEFAULTS as _M
+from runner.config.kinds import EVOLUTION_KINDS
 from runner.config.loader import meta
+from runner.config.no_effect import NoEffect, inert_with
 
 
 @dataclass(frozen=True)
@@ -47,6 +49,35 @@ def _bodies_doc() -> str:
     return "; ".join(f"{name}: {b.doc}" for name, b in BODIES.items())
 
 
+# The feedback study sets each test's ground itself (and the training's, with
+# feedback.train = "transition"): runner.experiments.feedback.condition_config.
+_OWN_GROUND = tuple(k for k in EVOLUTION_KINDS if k != "feedback")
+_OWN_GROUNDS = inert_with(
+    "feedback.train",
+    "transition",
+    kinds=("feedback",),
+    why="the transition training and every test set their own ground",
+)
+_TRANSITION_X = (
+    inert_with("physics.ground", "plane", kinds=_OWN_GROUND, why="one plane, no transition"),
+    inert_with(
+        "physics.slope_deg",
+        0.0,
+        kinds=_OWN_GROUND,
+        why="the ground beyond it is flat too: both planes are z = 0",
+    ),
+    NoEffect(
+        "no ground of the study has a transition",
+        ("feedback",),
+        (
+            ("physics.ground", lambda g: g == "plane"),
+            ("feedback.train", lambda t: t != "transition"),
+            ("feedback.tests", lambda t: "transition" not in t),
+        ),
+    ),
+)
+
+
 @dataclass(frozen=True)
 class Physics:
     """The body and the world (Sect. 5, Table 1); passed to ``physics.model.build_model``."""
@@ -56,13 +87,21 @@ class Physics:
         metadata=meta(doc="body model: " + _bodies_doc(), choices=BODIES),
     )
     slope_deg: float = field(
-        default=0.0, metadata=meta(doc="ground slope, rising along +x", unit="deg", ge=0, lt=45)
+        default=0.0,
+        metadata=meta(
+            doc="ground slope, rising along +x",
+            unit="deg",
+            ge=0,
+            lt=45,
+            no_effect=[_OWN_GROUNDS],
+        ),
     )
     ground: Literal["plane", "transition"] = field(
         default="plane",
         metadata=meta(
             doc="plane: one plane of slope_deg under everything; transition: flat ground up to "
-            "transition_x, then slope_deg uphill (the bipeds start on the flat part)"
+            "transition_x, then slope_deg uphill (the bipeds start on the flat part)",
+            no_effect=[_OWN_GROUNDS],
         ),
     )
     transition_x: float = field(
@@ -72,6 +111,7 @@ class Physics:
             "soles reach 0.3 m at most)",
             unit="m",
             ge=0.5,
+            no_effect=_TRANSITION_X,
         ),
     )
     mass_scale: float = field(

@@ -10,9 +10,15 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from runner.config.kinds import EVOLUTION_KINDS
 from runner.config.loader import meta
+from runner.config.no_effect import inert_on
 
 NTU = "network time units"
+# An evolution reads census.activity_threshold only (its oscillating fraction per generation).
+_CENSUS_STUDY = inert_on(
+    *EVOLUTION_KINDS, why="a setting of the census study; an evolution reads activity_threshold"
+)
 
 
 @dataclass(frozen=True)
@@ -20,7 +26,17 @@ class Fig1:
     """Fig. 1: one network's oscillation from many initial states."""
 
     n_initial_states: int = field(
-        default=50, metadata=meta(doc="initial neuron states tried", ge=1)
+        default=50,
+        metadata=meta(
+            doc="initial neuron states tried",
+            ge=1,
+            no_effect=[
+                inert_on(
+                    "fig2_noise",
+                    why="Fig. 2 runs the first fig2.runs_per_variance of Fig. 1's initial states",
+                )
+            ],
+        ),
     )
     initial_state_range: float = field(
         default=10.0, metadata=meta(doc="initial states drawn uniformly in +-range", gt=0)
@@ -89,12 +105,22 @@ class CensusSetting:
 class Census:
     """Census: the fraction of random networks that oscillate, per variant."""
 
-    n_networks: int = field(default=10000, metadata=meta(doc="random networks per setting", ge=1))
-    n_initial_states: int = field(default=10, metadata=meta(doc="initial states per network", ge=1))
-    transient: float = field(
-        default=500.0, metadata=meta(doc="simulated before measuring", unit=NTU, ge=0)
+    n_networks: int = field(
+        default=10000,
+        metadata=meta(doc="random networks per setting", ge=1, no_effect=[_CENSUS_STUDY]),
     )
-    window: float = field(default=50.0, metadata=meta(doc="measured span", unit=NTU, gt=0))
+    n_initial_states: int = field(
+        default=10,
+        metadata=meta(doc="initial states per network", ge=1, no_effect=[_CENSUS_STUDY]),
+    )
+    transient: float = field(
+        default=500.0,
+        metadata=meta(doc="simulated before measuring", unit=NTU, ge=0, no_effect=[_CENSUS_STUDY]),
+    )
+    window: float = field(
+        default=50.0,
+        metadata=meta(doc="measured span", unit=NTU, gt=0, no_effect=[_CENSUS_STUDY]),
+    )
     activity_threshold: float = field(
         default=0.05,
         metadata=meta(
@@ -103,15 +129,24 @@ class Census:
         ),
     )
     initial_state_range: float = field(
-        default=16.0, metadata=meta(doc="initial states drawn uniformly in +-range", gt=0)
+        default=16.0,
+        metadata=meta(
+            doc="initial states drawn uniformly in +-range", gt=0, no_effect=[_CENSUS_STUDY]
+        ),
     )
     adaptive_initial_bias: Literal["random", "center_crossing"] = field(
         default="random",
-        metadata=meta(doc="where the adaptive networks' biases start (random: as in the GA)"),
+        metadata=meta(
+            doc="where the adaptive networks' biases start (random: as in the GA)",
+            no_effect=[_CENSUS_STUDY],
+        ),
     )
     settings: tuple[CensusSetting, ...] = field(
         default=(CensusSetting(5, (0.5, 10.0)), CensusSetting(6, (0.5, 5.0))),
-        metadata=meta(doc="network settings surveyed, one [[census.settings]] each"),
+        metadata=meta(
+            doc="network settings surveyed, one [[census.settings]] each",
+            no_effect=[_CENSUS_STUDY],
+        ),
     )
 
     def check(self) -> list[tuple[str, str]]:

@@ -25,10 +25,15 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from runner.config.loader import meta
+from runner.config.no_effect import acts_only_with, inert_on, inert_with
 
 # A jittered factor 1 + std z is kept in [1 - JITTER_CLIP, 1 + JITTER_CLIP]: a motor or a
 # segment never loses more than half its strength or mass (and never turns negative).
 JITTER_CLIP = 0.5
+_FEEDBACK = inert_on(
+    "feedback", why="the feedback study classes its champions' gaits without robustness replays"
+)
+_NO_REPLAYS = inert_with("robustness.trials", 0, why="no robustness replays")
 
 
 @dataclass(frozen=True)
@@ -62,7 +67,11 @@ class Perturbation:
     push_window: tuple[float, float] = field(
         default=(1.0, 7.0),
         metadata=meta(
-            doc="episode times between which the push comes", unit="s", ge=0, increasing=True
+            doc="episode times between which the push comes",
+            unit="s",
+            ge=0,
+            increasing=True,
+            no_effect=[inert_with("perturbation.push_impulse", 0.0, why="no push")],
         ),
     )
     motor_jitter: float = field(
@@ -122,6 +131,7 @@ class Robustness:
         metadata=meta(
             doc="held-out replays of each champion at the test perturbation; 0: not measured",
             ge=0,
+            no_effect=[_FEEDBACK],
         ),
     )
     noise_variance: float = field(
@@ -130,6 +140,7 @@ class Robustness:
             doc="the test perturbation: node noise of this variance (ctrnn.noise_variance) "
             "in every replay, drawn apart from the training draws",
             ge=0,
+            no_effect=[_FEEDBACK, _NO_REPLAYS],
         ),
     )
     robust_walkers: int = field(
@@ -137,11 +148,16 @@ class Robustness:
         metadata=meta(
             doc="a champion is a robust walker when at least this many of its replays are walkers",
             ge=1,
+            no_effect=[_FEEDBACK, _NO_REPLAYS],
         ),
     )
     seed: int = field(
         default=0,
-        metadata=meta(doc="seed of the held-out draws (their own stream)", ge=0),
+        metadata=meta(
+            doc="seed of the held-out draws (their own stream)",
+            ge=0,
+            no_effect=[_FEEDBACK, _NO_REPLAYS],
+        ),
     )
     champion: Literal["best", "validated"] = field(
         default="best",
@@ -155,9 +171,18 @@ class Robustness:
     )
     validation_trials: int = field(
         default=16,
-        metadata=meta(doc="champion = validated: draws each generation champion is scored on",
-                      ge=1),
-    )  # fmt: skip
+        metadata=meta(
+            doc="champion = validated: draws each generation champion is scored on",
+            ge=1,
+            no_effect=[
+                acts_only_with(
+                    "robustness.champion",
+                    "validated",
+                    why="the best champion is chosen by its training fitness",
+                )
+            ],
+        ),
+    )
 
     def check(self) -> list[tuple[str, str]]:
         if self.trials and self.robust_walkers > self.trials:

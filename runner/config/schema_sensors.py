@@ -26,6 +26,7 @@ from typing import Literal
 import numpy as np
 
 from runner.config.loader import meta
+from runner.config.no_effect import NoEffect, acts_only_with, inert_with
 
 SENSORS = ("contact_left", "contact_right", "pitch", "pitch_rate", "slope")
 MAX_SENSORS = len(SENSORS)  # the kernel's per-biped sensor weights are this wide
@@ -42,6 +43,17 @@ DEFAULT_SCALE = {
 FOOT_SENSORS = ("contact_left", "contact_right")
 
 
+def _without(controller: str, why: str) -> NoEffect:
+    """No effect on the feedback study unless ``controller`` is one of its controllers."""
+    return NoEffect(why, ("feedback",), (("feedback.controllers", lambda c: controller not in c),))
+
+
+# The feedback study gives each controller its own [sensors] (controller_sensors).
+_SENSORY = _without("sensory", "only its 'sensory' controller has sensor inputs")
+_SURFACE = _without("surface", "only its 'surface' controller has a surface-driven coef")
+_NO_INPUTS = inert_with("sensors.inputs", (), why="no sensor inputs, no sensor weights")
+
+
 @dataclass(frozen=True)
 class Sensors:
     """Body sensors into the networks' inputs I_i, and a surface-driven coef."""
@@ -51,25 +63,32 @@ class Sensors:
         metadata=meta(
             doc="sensors that feed the networks (empty: open loop, as the paper)",
             choices=SENSORS,
+            no_effect=[_SENSORY],
         ),
     )
     neurons: tuple[tuple[int, ...], ...] = field(
         default=(),
         metadata=meta(
             doc="per listed input, the neurons it feeds, e.g. [[0, 3], [1, 4]] (empty: every "
-            "input feeds every neuron); one weight gene per (input, neuron)"
+            "input feeds every neuron); one weight gene per (input, neuron)",
+            no_effect=[_SENSORY],
         ),
     )
     scales: tuple[float, ...] = field(
         default=(),
         metadata=meta(
             doc="per listed input, the factor on its raw reading (empty: contact 1, pitch 1 "
-            "per rad, pitch_rate 0.2 s/rad, slope 5 per rad)"
+            "per rad, pitch_rate 0.2 s/rad, slope 5 per rad)",
+            no_effect=[_SENSORY],
         ),
     )
     weight_range: float = field(
         default=16.0,
-        metadata=meta(doc="sensor weight genes map to +-weight_range (as ctrnn's)", gt=0),
+        metadata=meta(
+            doc="sensor weight genes map to +-weight_range (as ctrnn's)",
+            gt=0,
+            no_effect=[_SENSORY, _NO_INPUTS],
+        ),
     )
     coef_slope_gain: float = field(
         default=0.0,
@@ -77,14 +96,27 @@ class Sensors:
             doc="surface-driven coef: Eq. 4's coef = max(ctrnn.coef + gain * sensed slope, 0) "
             "(slope in rad); 0: coef as ctrnn.coef",
             unit="1/(step rad)",
+            no_effect=[_SURFACE],
         ),
     )
     evolve_coef_gain: bool = field(
         default=False,
-        metadata=meta(doc="the gain is a gene in +-coef_gain_range instead of coef_slope_gain"),
+        metadata=meta(
+            doc="the gain is a gene in +-coef_gain_range instead of coef_slope_gain",
+            no_effect=[_SURFACE],
+        ),
     )
     coef_gain_range: float = field(
-        default=4.0, metadata=meta(doc="range of an evolved gain", unit="1/(step rad)", gt=0)
+        default=4.0,
+        metadata=meta(
+            doc="range of an evolved gain",
+            unit="1/(step rad)",
+            gt=0,
+            no_effect=[
+                _SURFACE,
+                acts_only_with("sensors.evolve_coef_gain", True, why="no gain is evolved"),
+            ],
+        ),
     )
 
     def check(self) -> list[tuple[str, str]]:
@@ -203,7 +235,21 @@ class Feedback:
     )
     slope_deg: float = field(
         default=8.6,
-        metadata=meta(doc="the tests' slope (the paper's Fig. 7)", unit="deg", ge=0, lt=45),
+        metadata=meta(
+            doc="the tests' slope (the paper's Fig. 7)",
+            unit="deg",
+            ge=0,
+            lt=45,
+            no_effect=[
+                NoEffect(
+                    "no slope or transition ground to train or test on",
+                    when=(
+                        ("feedback.train", lambda t: t == "flat"),
+                        ("feedback.tests", lambda t: "slope" not in t and "transition" not in t),
+                    ),
+                )
+            ],
+        ),
     )
     replay: bool = field(
         default=True,
