@@ -365,6 +365,9 @@ hold and that never acted on a body a config can name today: dropped from writte
 configs (``drop_retired``), unknown keys in any other file."""
 
 
+CHAMPION_TABLE = "champion"  # a champion file's table of the network (runner.evolution.champions)
+
+
 def drop_retired(raw: dict) -> None:
     """Remove the ``RETIRED`` keys from ``raw``, a config that a run or ``champion_toml``
     wrote."""
@@ -456,6 +459,3 @@ def dump_config(cfg: Config) -> str:
     return _config.dump_toml(
         final, header="Resolved configuration (every field, defaults included)."
     )
-
-
-CHAMPION_TABLE = "champion"  # a champion file's table of the network (runner.evolution.champions)

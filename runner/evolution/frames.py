@@ -125,6 +125,9 @@ def batch_frames(cfg, args, evaluator, draws=None) -> list[BipedTrajectory]:
             rec[k].append(getattr(buf, k).copy())
     a = {k: np.stack(v, axis=1) for k, v in rec.items()}  # [n, T, ...]
     a["count"][:, 0] = 0  # frame 0: before the first step's contacts
+    # Rows past a frame's contact count hold what earlier episodes left in the field: NaN,
+    # so that a trajectory (and its saved .npz) depends on its episode alone.
+    a["cpos"][np.arange(a["cpos"].shape[2])[None, None, :] >= a["count"][:, :, None]] = np.nan
     com = (a["com"] * mass[:, None, :, None]).sum(2) / mass.sum(1)[:, None, None]
     return [
         BipedTrajectory(

@@ -18,7 +18,7 @@ import pytest
 from runner import cli, saved
 from runner.config.loader import ConfigError
 from runner.config.schema import dump_config, load_config
-from runner.evolution import champions
+from runner.evolution import champions, frames
 from runner.evolution.episode import END_TIME
 from runner.measure import trajectory
 from runner.rundir import RunDir
@@ -223,3 +223,17 @@ def test_a_champion_scored_over_trials_is_not_claimed_bit_identical(tmp_path, ca
         f"recorded (the {cfg.fitness.aggregate} of {cfg.fitness.trials} perturbed trials; "
         "this replay is the unperturbed episode); 801 frames"
     ), first
+
+
+def test_unused_contact_rows_are_nan_whatever_ran_before(evolved):
+    """A frame's contact rows past its count are NaN, not what an earlier episode left in
+    the evaluator's fields: the same champion replayed after another gives the same bytes."""
+    cfg = champions.run_config(evolved)
+    evaluator = champions.make_evaluator(cfg)
+    a, b = (champions.select(evolved, s) for s in ("adaptive", "center_crossing"))
+    first = frames.frames(cfg, a, evaluator)
+    frames.frames(cfg, b, evaluator)
+    again = frames.frames(cfg, a, evaluator)
+    unused = np.arange(first.contact_pos.shape[1])[None, :] >= first.contact_count[:, None]
+    assert np.isnan(first.contact_pos[unused]).all()
+    assert first.contact_pos.tobytes() == again.contact_pos.tobytes()
