@@ -50,9 +50,12 @@ class Ground:
     @classmethod
     def transition(cls, slope_deg: float, x: float) -> "Ground":
         """Flat ground (z = 0) up to ``x`` m, then a slope of ``slope_deg`` (>= 0) rising
-        from the line (x, ., 0)."""
+        from the line (x, ., 0). A 0 deg slope is the flat plane itself: two coincident
+        planes would make every contact point touch the ground twice."""
         if slope_deg < 0.0:
             raise ValueError(f"a flat-to-slope transition needs an uphill slope, got {slope_deg}")
+        if slope_deg == 0.0:
+            return cls.plane(0.0)
         s = np.deg2rad(slope_deg)
         return cls((0.0, float(slope_deg)), (0.0, float(-np.sin(s) * x)))
 

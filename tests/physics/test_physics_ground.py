@@ -59,6 +59,15 @@ def test_on_the_flat_part_a_transition_is_the_single_plane(simple):
     assert np.array_equal(flat, transition)
 
 
+def test_a_transition_to_a_0_degree_slope_is_the_plane(simple):
+    """Two coincident planes gave each contact point twice (other numbers than the plane's,
+    found by the keys-act matrix): a 0 deg transition is the plane itself."""
+    assert Ground.transition(0.0, 2.0) == Ground.plane(0.0)
+    flat = _trajectory(simple, Ground.plane(0.0))
+    assert np.array_equal(flat, _trajectory(simple, Ground.transition(0.0, 0.0)))
+    simple.configure(slope_deg=0.0)
+
+
 def _settle(sim, base_pos, base_quat=None):
     """(deepest penetration after a 0.5 s settle, creep over the next 5 s, errno)."""
     sim.reset(base_pos=base_pos, base_quat=base_quat)
