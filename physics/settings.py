@@ -5,7 +5,7 @@ import Taichi. ``physics.api`` takes them as its defaults."""
 from physics.model import BUILD_DEFAULTS
 
 FRICTION_MAX = 1e6  # "maximum friction" (ODE's dInfinity): no slipping at any load
-DEFAULT_ITERATIONS = 20  # PGS sweeps per step (measured in docs/physics.md)
+DEFAULT_ITERATIONS = 20  # PGS sweeps of a step the direct solve does not settle (docs/physics.md)
 DEFAULT_BETA = 0.2  # Baumgarte factor: fraction of the penetration removed per step
 DEFAULT_SLOP = 5e-4  # m (and rad for limits): penetration left uncorrected, against jitter
 DEFAULT_CFM = 1e-9  # row regularisation (keeps redundant contact rows well posed)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from runner import saved
-from runner.config.loader import ConfigError, _toml_value, read_toml
+from runner.config.loader import ConfigError, read_toml, toml_value
 
 REPRODUCED, PARTLY, NOT, NOT_RUN = "reproduced", "partly", "not", "not run"
 RISE = 1.05  # Fig. 9: a frequency "rises" when it exceeds the previous one by 5%
@@ -64,7 +64,7 @@ class Run:
         ``cpg resume``), or, for a run from before it was stored, parsed from argv."""
 
         def written(v) -> str:  # as typed after --set KEY= (a bare word for a string)
-            return v if isinstance(v, str) else _toml_value(v)
+            return v if isinstance(v, str) else toml_value(v)
 
         previous = self.manifest.get("previous_manifests") or []
         stored = next((m for m in [self.manifest, *previous] if "overrides" in m), None)

@@ -19,7 +19,7 @@ checks live in a dataclass's ``check(self) -> list[tuple[str, str]]`` returning
 (key relative to that table, message) pairs.
 
 Extending: a new section is a new dataclass and one field on the root; a new
-field type is one branch in ``_Walker.convert`` (and ``_toml_value`` for
+field type is one branch in ``_Walker.convert`` (and ``toml_value`` for
 ``dump_toml``).
 
 Sweeps (``runner.config.sweep``, which documents them): a root dataclass with a
@@ -126,10 +126,10 @@ _BARE_KEY_RE = re.compile(r"^[A-Za-z0-9_-]+$")
 
 
 def _toml_key(key: str) -> str:
-    return key if _BARE_KEY_RE.match(key) else _toml_value(key)
+    return key if _BARE_KEY_RE.match(key) else toml_value(key)
 
 
-def _toml_value(v: Any) -> str:
+def toml_value(v: Any) -> str:
     """A value written as TOML on one line (in dumped files and in messages).
 
     tomli_w writes every scalar (strings escaped as TOML requires, U+007F included;
@@ -139,26 +139,26 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, (bool, int, float, str)):
         return tomli_w.dumps({"v": v})[len("v = ") : -1]
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
-        items = (f"{_toml_key(str(k))} = {_toml_value(x)}" for k, x in v.items())
+        items = (f"{_toml_key(str(k))} = {toml_value(x)}" for k, x in v.items())
         return "{" + ", ".join(items) + "}"
     if dataclasses.is_dataclass(v):
-        return _toml_value({f.name: getattr(v, f.name) for f in dataclasses.fields(v)})
+        return toml_value({f.name: getattr(v, f.name) for f in dataclasses.fields(v)})
     return str(v)
 
 
 def _describe(v: Any) -> str:
     if isinstance(v, bool):
-        return f"boolean {_toml_value(v)}"
+        return f"boolean {toml_value(v)}"
     if isinstance(v, int):
         return f"integer {v}"
     if isinstance(v, float):
-        return f"float {_toml_value(v)}"
+        return f"float {toml_value(v)}"
     if isinstance(v, str):
         return f"string {v!r}"
     if isinstance(v, list):
-        return f"array {_toml_value(v)}"
+        return f"array {toml_value(v)}"
     if isinstance(v, dict):
         return "table"
     return f"{type(v).__name__} {v}"
@@ -317,7 +317,7 @@ class _Walker:
         if any(v is _INVALID for v in items):
             return _INVALID
         if m.increasing and any(b <= a for a, b in zip(items, items[1:], strict=False)):
-            return self.error(path, f"must be increasing, got {_toml_value(items)}")
+            return self.error(path, f"must be increasing, got {toml_value(items)}")
         return tuple(items)
 
     def convert_scalar(self, value: Any, tp: Any, path: str, m: Meta) -> Any:
@@ -361,7 +361,7 @@ class _Walker:
             (m.le, "<=", lambda v, b: not v <= b),
         ):
             if bound is not None and fails(value, bound):
-                got = _toml_value(value)
+                got = toml_value(value)
                 return self.error(path, f"must be {op} {_fmt_bound(bound)}, got {got}")
         return value
 
@@ -599,7 +599,7 @@ def _dump_table(
             lines.append(comment)
         if _join(at, f.name) in sweep:
             value = list(sweep[_join(at, f.name)])
-        lines.append(f"{f.name} = {_toml_value(value)}")
+        lines.append(f"{f.name} = {toml_value(value)}")
     for f, value in tables:
         sub = _join(path, f.name)
         if isinstance(value, tuple):

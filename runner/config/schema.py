@@ -345,7 +345,7 @@ class Config:
 
 
 def _toml(values: tuple) -> str:
-    return _config._toml_value(list(values))
+    return _config.toml_value(list(values))
 
 
 def sweep_points(cfg: Config) -> list[tuple[str, Config]]:

@@ -184,12 +184,12 @@ def champion_toml(cfg, champ: Champion, gait: dict | None = None, header: str = 
         values["sensor_weight"] = [[float(x) for x in row] for row in champ.sensor_weight]
         values["coef_gain"] = float(champ.coef_gain)
     for k, v in values.items():
-        lines.append(f"{k} = {_config._toml_value(v)}")
+        lines.append(f"{k} = {_config.toml_value(v)}")
     if gait:
         lines += ["", f"[{CHAMPION_TABLE}.gait]"]
         for k, v in gait.items():
             if v is not None:
-                lines.append(f"{k} = {_config._toml_value(v)}")
+                lines.append(f"{k} = {_config.toml_value(v)}")
     return "\n".join(lines) + "\n"
 
 

@@ -228,7 +228,7 @@ def _champion_and_config(args, generation: int | None = None):
     raises the loaders' errors."""
     from runner.evolution import champions  # deferred: imports Taichi
 
-    sets = getattr(args, "set", [])
+    sets = args.set
     if Path(args.dir).is_file():
         cfg, champ, _ = champions.load_champion_file(args.dir, sets)
         return champ, cfg

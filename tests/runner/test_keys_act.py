@@ -44,7 +44,7 @@ import numpy as np
 import pytest
 
 from runner import cli
-from runner.config.loader import _toml_value, tomllib
+from runner.config.loader import toml_value, tomllib
 from runner.config.schema import Config
 from runner.experiments import TABLES
 
@@ -411,7 +411,7 @@ def same_results(a: Results, b: Results) -> bool:
 
 def _toml(raw: dict) -> str:
     return "".join(
-        f"[{table}]\n" + "".join(f"{k} = {_toml_value(v)}\n" for k, v in keys.items())
+        f"[{table}]\n" + "".join(f"{k} = {toml_value(v)}\n" for k, v in keys.items())
         for table, keys in raw.items()
     )
 
