@@ -23,10 +23,15 @@ from physics.model import BipedModel, quat_to_mat
 from physics.settings import (
     DEFAULT_BETA,
     DEFAULT_CFM,
+    DEFAULT_CONTACT_MARGIN,
+    DEFAULT_FRICTION_MODEL,
     DEFAULT_ITERATIONS,
     DEFAULT_MAX_CONTACTS,
     DEFAULT_SLOP,
+    DEFAULT_SPECULATIVE_CONTACTS,
+    DEFAULT_SPECULATIVE_LIMITS,
     FRICTION_MAX,
+    FRICTION_MODELS,
     GRAVITY,
 )
 from physics.solver import MODE_HOLD, func_step
@@ -139,10 +144,17 @@ class SimParams:
     n_planes (i32) and per plane k < MAX_PLANES plane_normal[k], plane_tangent1[k] (up
     its slope) unit vec3 and plane_offset[k] m (the plane n . p = d), plane_tangent2 (+y,
     shared by every plane); mu (friction coefficient); n_iter (PGS sweeps, i32); beta
-    (Baumgarte factor); slop m; cfm (row regularisation).
+    (Baumgarte factor); slop m; cfm (row regularisation); contact_margin m and
+    speculative_contacts (i32 0/1): which candidate points are contact rows
+    (physics/contacts.py); speculative_limits (i32 0/1): limit rows before a stop is
+    reached (within LIMIT_MARGIN or one step of it) or only beyond it (physics/solver.py);
+    friction_box (i32 0/1): friction rows bounded by mu lambda_n (cone, 0) or by mu dt
+    whatever the normal load (box, 1: ODE without dContactApprox1).
+
+    ``values`` holds the settings last set, by ``SimParams.set``'s argument names.
     """
 
-    def __init__(self, dt, gravity, ground: Ground, friction, n_iter, beta, slop, cfm):
+    def __init__(self, dt, gravity, ground: Ground, friction, n_iter, beta, slop, cfm, **more):
         self.dt = ti.field(F, ())
         self.gravity = ti.Vector.field(3, F, ())
         self.n_planes = ti.field(ti.i32, ())
@@ -155,10 +167,39 @@ class SimParams:
         self.beta = ti.field(F, ())
         self.slop = ti.field(F, ())
         self.cfm = ti.field(F, ())
-        self.set(dt, gravity, ground, friction, n_iter, beta, slop, cfm)
+        self.contact_margin = ti.field(F, ())
+        self.speculative_contacts = ti.field(ti.i32, ())
+        self.speculative_limits = ti.field(ti.i32, ())
+        self.friction_box = ti.field(ti.i32, ())
+        self.values: dict = {}
+        self.set(dt, gravity, ground, friction, n_iter, beta, slop, cfm, **more)
 
-    def set(self, dt, gravity, ground: Ground, friction, n_iter, beta, slop, cfm) -> None:
+    def set(
+        self,
+        dt,
+        gravity,
+        ground: Ground,
+        friction,
+        n_iter,
+        beta,
+        slop,
+        cfm,
+        contact_margin=DEFAULT_CONTACT_MARGIN,
+        speculative_contacts=DEFAULT_SPECULATIVE_CONTACTS,
+        speculative_limits=DEFAULT_SPECULATIVE_LIMITS,
+        friction_model=DEFAULT_FRICTION_MODEL,
+    ) -> None:
         """Set every scalar (no recompile: they are fields)."""
+        if friction_model not in FRICTION_MODELS:
+            raise ValueError(
+                f"friction_model must be one of {FRICTION_MODELS}, not {friction_model!r}"
+            )
+        self.values = dict(
+            dt=dt, gravity=gravity, ground=ground, friction=friction, n_iter=n_iter, beta=beta,
+            slop=slop, cfm=cfm, contact_margin=contact_margin,
+            speculative_contacts=speculative_contacts, speculative_limits=speculative_limits,
+            friction_model=friction_model,
+        )  # fmt: skip
         self.dt[None] = dt
         self.gravity[None] = (0.0, 0.0, gravity)
         self.set_ground(ground)
@@ -167,6 +208,10 @@ class SimParams:
         self.beta[None] = beta
         self.slop[None] = slop
         self.cfm[None] = cfm
+        self.contact_margin[None] = contact_margin
+        self.speculative_contacts[None] = int(bool(speculative_contacts))
+        self.speculative_limits[None] = int(bool(speculative_limits))
+        self.friction_box[None] = int(friction_model == "box")
 
     def set_ground(self, ground: Ground) -> None:
         k = ground.n_planes
@@ -372,7 +417,10 @@ class BipedSim:
         friction: Coulomb coefficient mu; the default FRICTION_MAX means "no slipping".
         gravity: m/s^2 along world z (the paper: -9.81).
         n_iter: PGS sweeps of a step the direct solve does not settle. beta, slop,
-            cfm: see physics/solver.py.
+            cfm: see physics/solver.py. contact_margin, speculative_contacts: which points
+            are contact rows, see physics/contacts.py (ODE's reading: 0.0 and False);
+            speculative_limits: limit rows before a stop is reached (ODE: False).
+            friction_model: "cone" (|f_t| <= mu f_n) or "box" (|f_t| <= mu, ODE's default).
         max_contacts: active contacts per biped; more sets errno 4 for that biped.
 
     All getters return NumPy arrays with the biped index first.
@@ -392,37 +440,40 @@ class BipedSim:
         beta: float = DEFAULT_BETA,
         slop: float = DEFAULT_SLOP,
         cfm: float = DEFAULT_CFM,
+        contact_margin: float = DEFAULT_CONTACT_MARGIN,
+        speculative_contacts: bool = DEFAULT_SPECULATIVE_CONTACTS,
+        speculative_limits: bool = DEFAULT_SPECULATIVE_LIMITS,
+        friction_model: str = DEFAULT_FRICTION_MODEL,
         max_contacts: int = DEFAULT_MAX_CONTACTS,
     ):
         self.model_np = model
         self.n_envs = n_envs
         self.ground = ground or Ground.plane(slope_deg)
         self.model = ModelFields(model)
-        self.params = SimParams(dt, gravity, self.ground, friction, n_iter, beta, slop, cfm)
+        self.params = SimParams(
+            dt, gravity, self.ground, friction, n_iter, beta, slop, cfm,
+            contact_margin=contact_margin, speculative_contacts=speculative_contacts,
+            speculative_limits=speculative_limits, friction_model=friction_model,
+        )  # fmt: skip
         self.state = StateFields(self.model, n_envs, max_contacts)
         self.reset()
 
     # -- set ------------------------------------------------------------------------
 
-    def configure(
-        self, *, dt=None, slope_deg=None, ground=None, friction=None, gravity=None, n_iter=None
-    ):
+    def configure(self, *, slope_deg=None, **changes):
         """Change scalars without recompiling (they are fields); then call reset().
-        ``slope_deg`` sets one plane, ``ground`` a ``physics.ground.Ground``."""
-        p = self.params
-        if dt is not None:
-            p.dt[None] = dt
+        Keywords: ``SimParams.set``'s (dt, gravity, ground, friction, n_iter, beta, slop,
+        cfm, contact_margin, speculative_contacts, speculative_limits, friction_model);
+        ``slope_deg`` sets one plane, ``ground`` a ``physics.ground.Ground``; None keeps a
+        value."""
         if slope_deg is not None:
-            ground = Ground.plane(slope_deg)
-        if ground is not None:
-            self.ground = ground
-            p.set_ground(ground)
-        if friction is not None:
-            p.mu[None] = friction
-        if gravity is not None:
-            p.gravity[None] = (0.0, 0.0, gravity)
-        if n_iter is not None:
-            p.n_iter[None] = n_iter
+            changes["ground"] = Ground.plane(slope_deg)
+        changes = {k: v for k, v in changes.items() if v is not None}
+        unknown = set(changes) - set(self.params.values)
+        if unknown:
+            raise TypeError(f"configure() got unknown settings {sorted(unknown)}")
+        self.params.set(**{**self.params.values, **changes})
+        self.ground = self.params.values["ground"]
 
     def reset(self, base_pos=None, base_quat=None, joint_q=None, qvel=None):
         """Set the pose of every biped (default: the standing pose on this slope).

@@ -13,10 +13,13 @@ the air is the intersection of the half-spaces above them: each plane is a const
 of its own, and a candidate makes one contact per plane it is near, with separation
 ``dist = n_k . p - d_k - radius`` (with one plane through the origin, ``n . p - radius``).
 Far from a corner only one plane is near; in a valley a point may touch both. A
-(candidate, plane) pair is an active contact when its separation is below
-``CONTACT_MARGIN`` now or would be after one free step (speculative contact: a row with a
-positive separation only forbids closing the gap faster than dist / dt, so a fast foot
-stops at the surface instead of sinking one step deep into it).
+(candidate, plane) pair is an active contact when its separation is below the contact
+margin (``physics.contact_margin``, 2 mm) now or, with ``physics.speculative_contacts``
+(the default), would be after one free step (speculative contact: a row with a positive
+separation only forbids closing the gap faster than dist / dt, so a fast foot stops at
+the surface instead of sinking one step deep into it). ODE's reading is margin 0 and no
+look-ahead: a point is a contact only once it penetrates at the start of a step, so a
+foot swung into the ground sinks for one step and is pushed out by the ERP (issue 23).
 """
 
 import numpy as np
@@ -25,7 +28,6 @@ import taichi as ti
 from physics.kinematics import F
 from physics.model import BipedModel, geom_sample_points
 
-CONTACT_MARGIN = 2e-3  # m: contacts this close are kept as (speculative) rows
 N_RIM_POINTS = 8  # per cylinder end: an octagon, at most r (1 - cos 22.5 deg) = 3.8 mm off
 ERR_CONTACT_OVERFLOW = 4
 
@@ -38,12 +40,14 @@ def _fibonacci_sphere(n: int) -> np.ndarray:
 
 
 def contact_candidates(model: BipedModel, n_dirs: int = 6000):
-    """Candidate contact points of a model, hull-filtered.
+    """Candidate contact points of a model: hull-filtered, or every sample point (without
+    duplicates) when the model was built with ``contact_points="all"``.
 
     Returns:
         (cand_body (k,) int32, cand_pos (k, 3) m in the body frame, cand_radius (k,) m).
     """
     bodies, points, radii = [], [], []
+    hull_only = model.params.get("contact_points", "hull") == "hull"
     dirs = _fibonacci_sphere(n_dirs)
     for i_b in range(model.n_bodies):
         pts, rad = [], []
@@ -66,7 +70,7 @@ def contact_candidates(model: BipedModel, n_dirs: int = 6000):
         # Support value of each point in each direction; keep points that are (nearly)
         # the support in at least one sampled direction, i.e. hull vertices.
         support = pts_a @ dirs.T + rad_a[:, None]
-        keep = (support >= support.max(0, keepdims=True) - 1e-10).any(1)
+        keep = (support >= support.max(0, keepdims=True) - 1e-10).any(1) | (not hull_only)
         for p, r in zip(pts_a[keep], rad_a[keep], strict=True):
             bodies.append(i_b)
             points.append(p)
@@ -108,6 +112,8 @@ def func_contacts(model: ti.template(), state: ti.template(), params: ti.templat
     """
     dt = params.dt[None]
     gravity = params.gravity[None]
+    margin = params.contact_margin[None]
+    speculative = params.speculative_contacts[None]
     n_c = 0
     for i_k in range(model.n_cand):
         i_b = model.cand_body[i_k]
@@ -120,9 +126,11 @@ def func_contacts(model: ti.template(), state: ti.template(), params: ti.templat
             p_surf = p - radius * normal
             vel = state.twist_v[i_e, i_b] + state.twist_w[i_e, i_b].cross(p_surf)
             dist_next = dist + dt * normal.dot(vel) + dt * dt * normal.dot(gravity)
-            key = ti.min(dist, dist_next)
+            key = dist
+            if speculative:
+                key = ti.min(dist, dist_next)
             i_w = func_contact_id(model, i_k, plane)
-            if key < CONTACT_MARGIN:
+            if key < margin:
                 slot = -1
                 if n_c < state.max_contacts:
                     slot = n_c

@@ -33,12 +33,15 @@ ACT_EQUAL, ACT_AT_LO, ACT_AT_HI = 1, 2, 3  # row_act states (0: inactive)
 
 
 @ti.func
-def func_guess_active(state: ti.template(), i_e, n_rows):
+def func_guess_active(state: ti.template(), i_e, n_rows, box):
     """Initial guess from the warm-start impulses: unilateral rows with lambda > 0;
-    motor rows always (as equalities, checked against their bounds)."""
+    motor rows (and box friction rows) always (as equalities, checked against their
+    bounds)."""
     for r in range(n_rows):
         lam = state.row_lam[i_e, r]
         act = ti.cast(lam > 0.0, ti.i32)
+        if state.row_kind[i_e, r] >= ROW_FRICTION and box:
+            act = ACT_EQUAL
         if state.row_kind[i_e, r] == ROW_MOTOR:
             act = ACT_EQUAL
             if lam >= state.row_hi[i_e, r]:
@@ -49,16 +52,17 @@ def func_guess_active(state: ti.template(), i_e, n_rows):
 
 
 @ti.func
-def func_row_active(state: ti.template(), i_e, r):
-    """A friction row is active with its contact's normal row."""
+def func_row_active(state: ti.template(), i_e, r, box):
+    """A friction row is active with its contact's normal row (cone friction) or as
+    long as its contact exists (box friction)."""
     active = state.row_act[i_e, r]
-    if state.row_kind[i_e, r] >= ROW_FRICTION:
+    if state.row_kind[i_e, r] >= ROW_FRICTION and not box:
         active = state.row_act[i_e, ti.cast(state.row_lo[i_e, r], ti.i32)]
     return active
 
 
 @ti.func
-def func_equality_solve(model: ti.template(), state: ti.template(), i_e, n_rows):
+def func_equality_solve(model: ti.template(), state: ti.template(), i_e, n_rows, box):
     """Solve with the active rows as (softened) equalities; returns (v local, n_active)."""
     nd = ti.static(model.n_dofs)
     nf = state.n_free[i_e]
@@ -85,7 +89,7 @@ def func_equality_solve(model: ti.template(), state: ti.template(), i_e, n_rows)
                     lam_fixed * state.row_jac[i_e, r, state.free_idx[i_e, a]]
                 )
             n_active += 1
-        elif func_row_active(state, i_e, r) == 1:
+        elif func_row_active(state, i_e, r, box) == 1:
             n_active += 1
             w = state.row_invd[i_e, r] / DIRECT_EPS
             jb = state.row_b[i_e, r]
@@ -128,11 +132,12 @@ def func_direct_solve(
     """
     nd = ti.static(model.n_dofs)
     mu = params.mu[None]
-    func_guess_active(state, i_e, n_rows)
+    box = params.friction_box[None]
+    func_guess_active(state, i_e, n_rows, box)
     ok = False
     v = ti.Vector.zero(F, nd)
     for _ in range(DIRECT_ROUNDS):
-        v_try, n_active = func_equality_solve(model, state, i_e, n_rows)
+        v_try, n_active = func_equality_solve(model, state, i_e, n_rows, box)
         v = v_try
         changed = 0
         for r in range(n_rows):
@@ -147,7 +152,7 @@ def func_direct_solve(
                 lam = lo
             elif act == ACT_AT_HI:
                 lam = hi
-            elif func_row_active(state, i_e, r) == 1:
+            elif func_row_active(state, i_e, r, box) == 1:
                 lam = gap * state.row_invd[i_e, r] / DIRECT_EPS
             state.row_lam_new[i_e, r] = lam
             new_act = act
@@ -175,9 +180,10 @@ def func_direct_solve(
             lam = state.row_lam_new[i_e, r]
             lo, hi = state.row_lo[i_e, r], state.row_hi[i_e, r]
             if state.row_kind[i_e, r] >= ROW_FRICTION:
-                hi = mu * ti.max(state.row_lam_new[i_e, ti.cast(lo, ti.i32)], 0.0)
-                lo = -hi
-                if ti.abs(lam) > hi + DIRECT_TOL_IMPULSE:
+                if not box:
+                    hi = mu * ti.max(state.row_lam_new[i_e, ti.cast(lo, ti.i32)], 0.0)
+                    lo = -hi
+                if lam > hi + DIRECT_TOL_IMPULSE or lam < lo - DIRECT_TOL_IMPULSE:
                     cone_ok = False
             state.row_lam[i_e, r] = ti.min(ti.max(lam, lo), hi)
         if changed == 0:

@@ -361,6 +361,7 @@ HEAD_RADIUS = 0.08
 ARM_LENGTH = 0.5
 FOOT_BOX = (0.005, 0.1, 0.01)  # ODE box lengths (x, y, z) of one sole segment
 N_FOOT_BOXES = 6
+CONTACT_POINTS = ("hull", "all")  # which geom sample points are contact candidates
 
 HIP_RANGE = (-_PI / 6, 0.75 * _PI)
 KNEE_RANGE = (-0.75 * _PI, 0.0)
@@ -442,6 +443,7 @@ def build_model(
     foot_arc_deg: float = 6.0,
     foot_segment_length: float = FOOT_BOX[0],
     leg_spacing: float = 0.2,
+    contact_points: str = "hull",
     box_size=(0.1, 0.1, 0.1),
     pendulum_length: float = 1.0,
     bob_radius: float = 0.05,
@@ -467,6 +469,11 @@ def build_model(
             a 3 cm sole; see docs/interpretation.md, Physics).
         leg_spacing: m, lateral distance between the two hip joints (the hip cylinder's
             length for the simple biped).
+        contact_points: "hull": only the candidate points on each body's convex hull
+            (the only ones a plane can touch first); "all": every box corner, rim point
+            and sphere, as ODE collides each box geom of a foot with the plane, so that
+            a foot sunk into the ground also touches with the arch's inner corners
+            (physics/contacts.py).
         box_size: full side lengths (m) of the "box" kind.
         pendulum_length: m, pivot to bob centre for "pendulum"; link length for "chain".
         bob_radius: m, sphere radius of the pendulum bob.
@@ -482,7 +489,10 @@ def build_model(
         joint_armature=joint_armature,
         foot_arc_deg=foot_arc_deg,
         foot_segment_length=foot_segment_length,
+        contact_points=contact_points,
     )
+    if contact_points not in CONTACT_POINTS:
+        raise ValueError(f"contact_points must be one of {CONTACT_POINTS}, not {contact_points!r}")
     if kind in ("pendulum", "chain"):
         joint_armature = 0.0
     bld = _Builder(density, mass_scale, joint_armature)

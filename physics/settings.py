@@ -9,6 +9,11 @@ DEFAULT_ITERATIONS = 20  # PGS sweeps of a step the direct solve does not settle
 DEFAULT_BETA = 0.2  # Baumgarte factor: fraction of the penetration removed per step
 DEFAULT_SLOP = 5e-4  # m (and rad for limits): penetration left uncorrected, against jitter
 DEFAULT_CFM = 1e-9  # row regularisation (keeps redundant contact rows well posed)
+DEFAULT_CONTACT_MARGIN = 2e-3  # m: candidate points this close to the ground are contact rows
+DEFAULT_SPECULATIVE_CONTACTS = True  # also points that one free step would bring within the margin
+FRICTION_MODELS = ("cone", "box")  # |lambda_t| <= mu lambda_n, or <= mu dt (ODE's default)
+DEFAULT_FRICTION_MODEL = "cone"
+DEFAULT_SPECULATIVE_LIMITS = True  # limit rows within 0.05 rad of a stop, or one step from it
 DEFAULT_MAX_CONTACTS = 64
 GRAVITY = -9.81  # m/s^2 along the world z (Sect. 5)
 DEFAULT_ARMATURE = BUILD_DEFAULTS["joint_armature"]  # kg m^2 per actuated hinge

@@ -64,7 +64,7 @@ from physics.kinematics import (
     vec3,
 )
 
-LIMIT_MARGIN = 0.05  # rad: limit rows exist within this distance (speculative)
+LIMIT_MARGIN = 0.05  # rad: limit rows exist within this distance (speculative; else at 0)
 VEL_BOUND = 1e3  # m/s or rad/s: any |qvel| above this is a blow-up
 POS_BOUND = 1e4  # m: a base further than this from the origin is a blow-up
 ERR_NAN = 1
@@ -119,6 +119,7 @@ def func_motor_setup(model: ti.template(), state: ti.template(), params: ti.temp
     """
     dt = params.dt[None]
     beta, slop = params.beta[None], params.slop[None]
+    speculative = params.speculative_limits[None]
     for i_j in range(model.n_joints):
         bound = state.joint_max_torque[i_e, i_j] * dt
         target = state.joint_target_vel[i_e, i_j]
@@ -127,9 +128,12 @@ def func_motor_setup(model: ti.template(), state: ti.template(), params: ti.temp
         d_hi = model.joint_limit_hi[i_j] - q
         v_lo = ti.cast(-1e30, F)
         v_hi = ti.cast(1e30, F)
-        if d_lo < LIMIT_MARGIN + dt * ti.abs(target):
+        margin = ti.cast(0.0, F)
+        if speculative:
+            margin = LIMIT_MARGIN + dt * ti.abs(target)
+        if d_lo < margin:
             v_lo = func_soft_target(d_lo, dt, beta, slop)
-        if d_hi < LIMIT_MARGIN + dt * ti.abs(target):
+        if d_hi < margin:
             v_hi = -func_soft_target(d_hi, dt, beta, slop)
         lo, hi = -bound, bound
         t_eff = target
@@ -247,6 +251,8 @@ def func_build_rows(model: ti.template(), state: ti.template(), params: ti.templ
     dt = params.dt[None]
     beta, slop = params.beta[None], params.slop[None]
     cfm = params.cfm[None]
+    speculative = params.speculative_limits[None]
+    box = params.friction_box[None]
     r = 0
     for i_j in range(model.n_joints):
         if state.motor_mode[i_e, i_j] == MODE_SAT:
@@ -265,7 +271,12 @@ def func_build_rows(model: ti.template(), state: ti.template(), params: ti.templ
                 dist = q - model.joint_limit_lo[i_j]
                 if side == 1:
                     dist = model.joint_limit_hi[i_j] - q
-                if ti.min(dist, dist + dt * sign * qd) < LIMIT_MARGIN:
+                key = dist
+                margin = ti.cast(0.0, F)
+                if speculative:
+                    key = ti.min(dist, dist + dt * sign * qd)
+                    margin = LIMIT_MARGIN
+                if key < margin:
                     func_unit_row(model, state, i_e, r, nbd + i_j, sign)
                     state.row_b[i_e, r] = func_soft_target(dist, dt, beta, slop)
                     state.row_lo[i_e, r] = 0.0
@@ -298,6 +309,10 @@ def func_build_rows(model: ti.template(), state: ti.template(), params: ti.templ
             state.row_b[i_e, r] = 0.0
             state.row_lo[i_e, r] = r_normal  # a friction row keeps its normal row here
             state.row_hi[i_e, r] = 0.0
+            if box:
+                # ODE's box friction: a fixed force bound, whatever the normal load.
+                state.row_lo[i_e, r] = -params.mu[None] * dt
+                state.row_hi[i_e, r] = params.mu[None] * dt
             lam0 = state.cand_lambda[i_e, i_w, 1 + t]
             r = func_finish_free_row(model, state, i_e, r, cfm, ROW_FRICTION + t, i_w, lam0)
     return r
@@ -312,6 +327,7 @@ def func_pgs(model: ti.template(), state: ti.template(), params: ti.template(), 
     """
     nd = ti.static(model.n_dofs)
     mu = params.mu[None]
+    box = params.friction_box[None]
     v = ti.Vector.zero(F, nd)
     for k in ti.static(range(nd)):
         v[k] = state.vstart[i_e, 0, k]
@@ -323,7 +339,7 @@ def func_pgs(model: ti.template(), state: ti.template(), params: ti.template(), 
         for r in range(n_rows):
             lo = state.row_lo[i_e, r]
             hi = state.row_hi[i_e, r]
-            if state.row_kind[i_e, r] >= ROW_FRICTION:
+            if state.row_kind[i_e, r] >= ROW_FRICTION and not box:
                 hi = mu * state.row_lam[i_e, ti.cast(lo, ti.i32)]
                 lo = -hi
             lam0 = state.row_lam[i_e, r]

@@ -25,13 +25,18 @@ def taichi_cpu(request):
 
 
 def _restore(sim) -> None:
-    """A shared simulator back to its defaults (dt, flat plane, friction, gravity, sweeps)
-    and its standing pose, whatever the test changed (and even when it failed)."""
+    """A shared simulator back to its default settings (physics.settings) and its
+    standing pose, whatever the test changed (and even when it failed)."""
     from physics import settings
 
     sim.configure(
         dt=0.01, slope_deg=0.0, friction=settings.FRICTION_MAX, gravity=settings.GRAVITY,
-        n_iter=settings.DEFAULT_ITERATIONS,
+        n_iter=settings.DEFAULT_ITERATIONS, beta=settings.DEFAULT_BETA,
+        slop=settings.DEFAULT_SLOP, cfm=settings.DEFAULT_CFM,
+        contact_margin=settings.DEFAULT_CONTACT_MARGIN,
+        speculative_contacts=settings.DEFAULT_SPECULATIVE_CONTACTS,
+        speculative_limits=settings.DEFAULT_SPECULATIVE_LIMITS,
+        friction_model=settings.DEFAULT_FRICTION_MODEL,
     )  # fmt: skip
     sim.reset()
 

@@ -170,6 +170,59 @@ class Physics:
             le=1,
         ),
     )
+    contact_points: Literal["hull", "all"] = field(
+        default=_M["contact_points"],
+        metadata=meta(
+            doc="contact candidates: hull: the points on each body's convex hull (a plane "
+            "touches those first); all: every box corner and rim point, as ODE collides each "
+            "sole box with the plane, so a foot sunk into the ground (speculative_contacts = "
+            "false) also touches with the arch's inner corners",
+        ),
+    )
+    slop: float = field(
+        default=_solver.DEFAULT_SLOP,
+        metadata=meta(
+            doc="penetration (and limit overshoot) that the erp leaves uncorrected, against "
+            "jitter (ODE's contact surface layer: 0)",
+            unit="m",
+            ge=0,
+            le=0.01,
+        ),
+    )
+    contact_margin: float = field(
+        default=_solver.DEFAULT_CONTACT_MARGIN,
+        metadata=meta(
+            doc="candidate points closer to the ground than this are contact rows (ODE: 0, a "
+            "point must penetrate); see speculative_contacts",
+            unit="m",
+            ge=0,
+            le=0.05,
+        ),
+    )
+    speculative_contacts: bool = field(
+        default=_solver.DEFAULT_SPECULATIVE_CONTACTS,
+        metadata=meta(
+            doc="also make contact rows of points that one free step would bring within "
+            "contact_margin, so a fast foot stops at the surface (ODE: false, a foot swung "
+            "into the ground sinks for a step and the erp pushes it out): physics/contacts.py",
+        ),
+    )
+    friction_model: Literal["cone", "box"] = field(
+        default=_solver.DEFAULT_FRICTION_MODEL,
+        metadata=meta(
+            doc="cone: each tangential force at most friction x the normal force (Coulomb); "
+            "box: at most friction newtons whatever the normal force (ODE's default, without "
+            "dContactApprox1: with maximum friction a contact point holds sideways even "
+            "while it carries no load)",
+        ),
+    )
+    speculative_limits: bool = field(
+        default=_solver.DEFAULT_SPECULATIVE_LIMITS,
+        metadata=meta(
+            doc="joint-limit rows from 0.05 rad before a stop, or one step before it (ODE: "
+            "false, a row only once the joint is past its stop): physics/solver.py",
+        ),
+    )
     iterations: int = field(
         default=_solver.DEFAULT_ITERATIONS,
         metadata=meta(

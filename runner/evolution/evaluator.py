@@ -60,6 +60,7 @@ def build_biped(physics_cfg):
         joint_armature=physics_cfg.armature,
         foot_arc_deg=physics_cfg.foot_arc_deg,
         foot_segment_length=physics_cfg.foot_segment_length,
+        contact_points=physics_cfg.contact_points,
     )
     body = physics_cfg.body
     return build_model(body.kind, **kwargs, **dict(body.options))
@@ -82,7 +83,7 @@ class Evaluator:
         self.model = build_biped(p)
         self.n_neurons = self.model.n_joints
         self.model_fields = physics_api.ModelFields(self.model)
-        self.params = physics_api.SimParams(*self._sim_values(p))
+        self.params = physics_api.SimParams(**self._sim_values(p))
         self.state = physics_api.StateFields(self.model_fields, self.capacity, p.max_contacts)
         self.net = CTRNNFields(self.capacity, self.n_neurons)
         self.episode = EpisodeFields(self.capacity, self.n_neurons)
@@ -91,16 +92,21 @@ class Evaluator:
         self.cfg = cfg  # the config of the last configure (read it, never assign it)
 
     @staticmethod
-    def _sim_values(p) -> tuple:
-        return (
-            p.dt,
-            solver_settings.GRAVITY,
-            p.ground_profile,
-            p.friction,
-            p.iterations,
-            p.erp,
-            solver_settings.DEFAULT_SLOP,
-            p.cfm,
+    def _sim_values(p) -> dict:
+        """``physics.api.SimParams``'s settings from a ``[physics]`` table."""
+        return dict(
+            dt=p.dt,
+            gravity=solver_settings.GRAVITY,
+            ground=p.ground_profile,
+            friction=p.friction,
+            n_iter=p.iterations,
+            beta=p.erp,
+            slop=p.slop,
+            cfm=p.cfm,
+            contact_margin=p.contact_margin,
+            speculative_contacts=p.speculative_contacts,
+            speculative_limits=p.speculative_limits,
+            friction_model=p.friction_model,
         )
 
     def accepts(self, cfg) -> bool:
@@ -124,7 +130,7 @@ class Evaluator:
                 raise ValueError("the evaluator was built for another body structure")
             model = build_biped(p)
             self.model_fields.assign(model)
-            self.params.set(*self._sim_values(p))
+            self.params.set(**self._sim_values(p))
             self.physics_cfg, self.model = p, model
         self.cfg = cfg
         self.settings.set(**EpisodeSettings.values_from_config(cfg, self.model))
