@@ -17,7 +17,8 @@ OFFLINE_CACHE_BYTES = 2**30
 
 
 def init_taichi(threads: int = 0, quiet: bool = False) -> bool:
-    """``ti.init`` on the CPU with the offline kernel cache, f32 and warnings only.
+    """``ti.init`` on the CPU with the offline kernel cache, f32, IEEE arithmetic unless
+    ``TI_FAST_MATH=1`` (``fast_math``) and warnings only.
 
     Args:
         threads: CPU threads for Taichi's parallel loops, 0 = all cores.
@@ -43,10 +44,19 @@ def init_taichi(threads: int = 0, quiet: bool = False) -> bool:
     return True
 
 
+def fast_math() -> bool:
+    """Whether kernels compile with fast math. IEEE arithmetic by default (issue 22): the
+    results follow the source, so a committed result is the same on every x86-64 CPU;
+    ``TI_FAST_MATH=1`` in the environment turns fast math on (``cpg robustness`` replays
+    under the other setting that way, in a child process)."""
+    return os.environ.get("TI_FAST_MATH", "").strip() not in ("", "0")
+
+
 def _init(ti, n: int) -> None:
     ti.init(
         arch=ti.cpu,
         cpu_max_num_threads=n,
+        fast_math=fast_math(),
         offline_cache=True,
         offline_cache_max_size_of_files=OFFLINE_CACHE_BYTES,
         default_fp=ti.f32,

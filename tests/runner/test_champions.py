@@ -1,15 +1,15 @@
 """The committed champions (experiments/champions/*.toml) are robust walkers: the walkers
 (``*_walker.toml``) walk in at least ``FLOOR`` of ``TRIALS`` replays under held-out node
-noise of variance ``NOISE``, under Taichi's default fast math and under IEEE arithmetic
-(``TI_FAST_MATH=0``).
+noise of variance ``NOISE``, under the default IEEE arithmetic and under fast math
+(``TI_FAST_MATH=1``).
 
 A test of a chaotic outcome asks "k of n perturbed replays walk", never "these bits": a
 walker that walks at one float rounding only is a trajectory, not a gait (issue 21), and
 a change of the kernels or of the CPU moves the rounding. Each file is a champion's
 decoded network plus the resolved config it evolved under (``cpg champion``); its replays
 are ``runner.measure.robustness``'s (held-out draws, side by side in one batch, every
-gait classed by ``runner.measure.gait``). The IEEE replays run in a subprocess started
-with the session (``tests/warm.py``: Taichi compiles the kernel again without fast math).
+gait classed by ``runner.measure.gait``). The fast-math replays run in a subprocess
+started with the session (``tests/warm.py``: Taichi compiles the kernel again with it).
 The simple-biped champions share one compiled kernel; the complete biped's is another,
 larger compile, so its check is marked ``slow``. The champions kept as the inputs of a
 study that are no robust walkers (``*_lunger``; ``fragile = true`` in the [champion]
@@ -65,7 +65,7 @@ def walkers_of(path: Path) -> int:
 
 def main() -> int:
     """``python -m tests.runner.test_champions``: the simple walkers' counts as JSON (the
-    IEEE job runs it with ``TI_FAST_MATH=0``)."""
+    fast-math job runs it with ``TI_FAST_MATH=1``)."""
     from runner.taichi_env import init_taichi
 
     init_taichi(quiet=True)
@@ -73,10 +73,10 @@ def main() -> int:
     return 0
 
 
-_IEEE = "champions-ieee"
-warm.job(_IEEE, [sys.executable, "-m", "tests.runner.test_champions"],
-         warm.node(__file__, "test_committed_walker_is_robust_under_ieee_arithmetic"),
-         env={"TI_FAST_MATH": "0"})  # fmt: skip
+_FAST = "champions-fast-math"
+warm.job(_FAST, [sys.executable, "-m", "tests.runner.test_champions"],
+         warm.node(__file__, "test_committed_walker_is_robust_under_fast_math"),
+         env={"TI_FAST_MATH": "1"})  # fmt: skip
 
 
 def _param(p: Path):
@@ -90,10 +90,12 @@ def test_committed_walker_is_robust(path):
 
 
 @pytest.mark.parametrize("path", SIMPLE_WALKERS, ids=[p.stem for p in SIMPLE_WALKERS])
-def test_committed_walker_is_robust_under_ieee_arithmetic(path):
-    counts = json.loads(warm.output(_IEEE).strip().splitlines()[-1])
+def test_committed_walker_is_robust_under_fast_math(path):
+    counts = json.loads(warm.output(_FAST).strip().splitlines()[-1])
     walkers = counts[path.stem]
-    assert walkers >= FLOOR, f"{path.stem}: {walkers} of {TRIALS} IEEE replays walk at {NOISE:g}"
+    assert walkers >= FLOOR, (
+        f"{path.stem}: {walkers} of {TRIALS} fast-math replays walk at {NOISE:g}"
+    )
 
 
 def test_there_are_walker_champions_for_flat_slope_and_complete():

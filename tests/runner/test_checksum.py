@@ -18,13 +18,12 @@ from runner import cli
 
 ROOT = Path(__file__).resolve().parents[2]
 COLUMNS = ("strategy", "run", "generation", "best", "mean", "std", "failed")
-# Recorded 2026-12-18 with issue 21's kernel (the per-biped mass scale, push and motor
-# factors of a trial's draw): at their defaults they multiply by 1 and add nothing, yet under
-# fast math the compiled arithmetic moves the last bits (relative 1e-9 in the first row).
-# This digest is of the 2-core Xeon of the development machine: the previous one
-# (a437e6ed..., 2026-12-17) was not reproduced there by the unchanged code either
-# (dc427e71...), as fast math rounds by the CPU (bench/RESULTS.md, "Compile").
-TABLE2_QUICK_SHA256 = "8ba7757697a811032fedc58b4392d587058e06925101afec9bfe0a678275baef"
+# Recorded 2026-12-22 under IEEE arithmetic, the default since issue 22 (runner.taichi_env.
+# fast_math): the digest no longer depends on how LLVM's fast math rounds on a CPU. Under
+# fast math the same code gave f096e5ff... on this machine's 2-core Xeon, before and after
+# issue 23's contact keys (b64519d: their defaults keep the bits), where the 2026-12-18
+# digest (8ba77576..., of the previous machine) was not reproduced by the unchanged code.
+TABLE2_QUICK_SHA256 = "c38dd66a6e37b5b6e5f4bbd50e59381f3953d8507b37fe4cf2ff99b0130de960"
 
 
 def digest(generations_csv: Path) -> str:

@@ -52,7 +52,7 @@ def test_robustness_rows_table_and_figure(tmp_path):
     assert rows[1]["walkers"] == 0 and rows[1]["median_duration_s"] < 8.0
     for name in ("tables/robustness.md", "tables/robustness.csv", "figures/robustness.png"):
         assert (out / name).is_file(), name
-    assert "| fig6_flat_walker | noise | 0.01 | on | 0 / 4 |" in text
+    assert "| fig6_flat_walker | noise | 0.01 | off | 0 / 4 |" in text  # IEEE: fast math off
     status, _, err = _cpg(str(WALKER), "--trials", "2", "--fast-math", "this", "--out", str(out))
     assert status == 2 and "exists (--force replaces it)" in err
 
