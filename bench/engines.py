@@ -23,8 +23,9 @@ from pathlib import Path
 import numpy as np
 import tomllib
 
-from bench.mjcf import V_SAT, mjcf_string, servo_gains, standing_qpos
+from bench.mjcf import mjcf_string, servo_gains, standing_qpos
 from physics.model import quat_to_mat
+from runner.taichi_env import fast_math
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "results_parity.md"
@@ -245,15 +246,13 @@ def mujoco_model(model, *, slope_deg=0.0, transition_x=None, friction=1e6, kv_ru
     """(MjModel, kv): ``bench/mjcf.py``'s MJCF, implicitfast; ``transition_x``: flat
     ground, plus a second plane of ``slope_deg`` rising from x = transition_x (the ground
     is the higher of the two, as ``physics.ground.Ground.transition``). ``kv_rule``:
-    "implicit", the implicitfast gains of bench/mjcf.py's docstring, fmax / V_SAT;
-    "servo_gains", that module's ``servo_gains``, which applies the explicit-Euler cap
-    whatever the integrator."""
+    "implicit", ``bench.mjcf.servo_gains`` for implicitfast, fmax / V_SAT;
+    "servo_gains", its gains for the explicit Euler integrator (capped for stability),
+    run under implicitfast all the same."""
     import mujoco
 
-    if kv_rule == "implicit":
-        kv = np.asarray(model.joint_max_torque, float) / V_SAT
-    else:
-        kv = servo_gains(model, dt=DT)
+    integrator = "implicitfast" if kv_rule == "implicit" else "Euler"
+    kv = servo_gains(model, dt=DT, integrator=integrator)
     plane_slope = 0.0 if transition_x is not None else slope_deg
     xml = mjcf_string(
         model, kv=kv, dt=DT, slope_deg=plane_slope, friction=friction, integrator="implicitfast"
@@ -377,10 +376,13 @@ def write_section(out: Path, mode: str, text: str) -> None:
         parts = re.split(r"<!-- parity:(\w+) -->\n", out.read_text())
         sections = {parts[i]: parts[i + 1] for i in range(1, len(parts) - 1, 2)}
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    arithmetic = "fast math" if fast_math() else "IEEE arithmetic"
     sections[mode] = (
-        f"{text}\n\nMeasured {stamp} at {_revision()}; machine: 2-core CPU, shared.\n\n"
+        f"{text}\n\nMeasured {stamp} at {_revision()}, our solver under {arithmetic}; "
+        "machine: 2-core CPU, shared.\n\n"
     )
     body = "".join(
         SECTION.format(k) + "\n" + sections[k] for k in ("fixture", "transfer") if k in sections
     )
-    out.write_text("# Engine parity: ODE, our solver, MuJoCo (bench/parity.py)\n\n" + body)
+    title = "# Engine parity: ODE, our solver, MuJoCo (bench/parity.py, bench/transfer.py)"
+    out.write_text(title + "\n\n" + body)

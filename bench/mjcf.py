@@ -197,8 +197,10 @@ def mjcf_string(
     )
 
 
-def servo_gains(model, *, dt: float = 0.01) -> np.ndarray:
-    """Velocity-servo gains kv (n_joints,) N m s/rad, the rule of the module docstring.
+def servo_gains(model, *, dt: float = 0.01, integrator: str = "Euler") -> np.ndarray:
+    """Velocity-servo gains kv (n_joints,) N m s/rad, the rule of the module docstring:
+    fmax / V_SAT, and under the explicit ``Euler`` integrator also capped for stability
+    (the implicit integrators carry any kv).
 
     The inverse joint-space inertia comes from MuJoCo's mass matrix of the model's own
     inertials at the standing pose.
@@ -207,6 +209,8 @@ def servo_gains(model, *, dt: float = 0.01) -> np.ndarray:
 
     if model.n_joints == 0:
         return np.zeros(0)
+    if integrator != "Euler":
+        return np.asarray(model.joint_max_torque, float) / V_SAT
     m = mujoco.MjModel.from_xml_string(mjcf_string(model, dt=dt))
     d = mujoco.MjData(m)
     d.qpos[:] = standing_qpos(model)
@@ -246,7 +250,7 @@ def build_mujoco(
     """
     import mujoco
 
-    kv = servo_gains(model, dt=dt)
+    kv = servo_gains(model, dt=dt, integrator=integrator)
     xml = mjcf_string(
         model,
         kv=kv,

@@ -36,8 +36,8 @@ The engines:
   (torque = kv (u - qdot) within +-50 N m) get u = the mapping's rate, with
   kv = fmax / V_SAT = 100 N m s/rad, the implicitfast rule of bench/mjcf.py's docstring.
   **MuJoCo[arm 0]**: the same without armature (ODE has none). **MuJoCo[servo_gains
-  kv]** (in the engine table only): kv from ``bench.mjcf.servo_gains``, which applies
-  the explicit-Euler cap whatever the integrator (0.5-2 N m s/rad here).
+  kv]** (in the engine table only): ``bench.mjcf.servo_gains``' kv for the explicit
+  Euler integrator, capped for its stability (0.5-2 N m s/rad here).
 
 Per engine: the time in the COM band [0.9, 1.1] x the initial COM height, counted as our
 episodes count it (through the step whose pose leaves the band: gait.json's duration_s;
