@@ -17,7 +17,7 @@ import json
 import re
 import subprocess
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -162,31 +162,24 @@ def _feet(model) -> tuple[int, int]:
 
 
 def fixture_champion(fixture: Path, template: Path, path: Path) -> Path:
-    """Write ``template`` with the fixture's network and no node noise to ``path``."""
+    """Write ``template``'s champion file with the fixture's network and no node noise to
+    ``path`` (``runner.evolution.champions``: read and written as ``cpg champion`` does)."""
+    from runner.evolution import champions
+
     net = tomllib.loads((fixture / "network.toml").read_text())
-    text = template.read_text()
-    # Its leading comments describe the template's champion: dropped.
-    body = text.split("\n\n", 1)[1] if text.startswith("#") else text
-    head, _, champ = body.partition("\n[champion]\n")
-    champ = champ.split("\n[champion.gait]")[0]  # the template's gait is not this network's
-    i = head.index("\n[ctrnn]\n")
-    j = head.index("\n[", i + 1)
-    ctrnn = re.sub(r"^noise_variance = .*$", "noise_variance = 0.0", head[i:j], flags=re.M)
-    head = head[:i] + ctrnn + head[j:]
-    for key, value in (
-        ("key", f'"{FIXTURE_KEY}"'),
-        ("weight", repr(net["weight"])),
-        ("tau", repr(net["tau"])),
-        ("bias0", repr(net["bias0"])),
-        ("fitness", "0.0"),
-    ):
-        champ, n = re.subn(rf"^{key} = .*$", f"{key} = {value}", champ, flags=re.M)
-        assert n == 1, key
-    header = (
-        f"# The ODE fixture {fixture} (network.toml) in {template.name}'s config, node noise 0;\n"
-        "# written by bench/parity.py.\n"
+    cfg, champ, _ = champions.load_champion_file(template)
+    cfg = replace(cfg, ctrnn=replace(cfg.ctrnn, noise_variance=0.0))
+    champ = replace(
+        champ,
+        key=FIXTURE_KEY,
+        fitness=0.0,
+        **{k: np.array(net[k], float) for k in ("weight", "tau", "bias0")},
     )
-    path.write_text(header + head + "\n[champion]\n" + champ.rstrip("\n") + "\n")
+    header = (
+        f"The ODE fixture {fixture} (network.toml) in {template.name}'s config, node noise 0;\n"
+        "written by bench/parity.py."
+    )
+    path.write_text(champions.champion_toml(cfg, champ, header=header))
     return path
 
 

@@ -448,10 +448,9 @@ class BipedSim:
     ):
         self.model_np = model
         self.n_envs = n_envs
-        self.ground = ground or Ground.plane(slope_deg)
         self.model = ModelFields(model)
         self.params = SimParams(
-            dt, gravity, self.ground, friction, n_iter, beta, slop, cfm,
+            dt, gravity, ground or Ground.plane(slope_deg), friction, n_iter, beta, slop, cfm,
             contact_margin=contact_margin, speculative_contacts=speculative_contacts,
             speculative_limits=speculative_limits, friction_model=friction_model,
         )  # fmt: skip
@@ -473,7 +472,11 @@ class BipedSim:
         if unknown:
             raise TypeError(f"configure() got unknown settings {sorted(unknown)}")
         self.params.set(**{**self.params.values, **changes})
-        self.ground = self.params.values["ground"]
+
+    @property
+    def ground(self) -> Ground:
+        """The ground last set (``physics.ground.Ground``)."""
+        return self.params.values["ground"]
 
     def reset(self, base_pos=None, base_quat=None, joint_q=None, qvel=None):
         """Set the pose of every biped (default: the standing pose on this slope).

@@ -69,8 +69,10 @@ def contact_candidates(model: BipedModel, n_dirs: int = 6000):
         pts_a, rad_a = np.array(pts), np.array(rad)
         # Support value of each point in each direction; keep points that are (nearly)
         # the support in at least one sampled direction, i.e. hull vertices.
-        support = pts_a @ dirs.T + rad_a[:, None]
-        keep = (support >= support.max(0, keepdims=True) - 1e-10).any(1) | (not hull_only)
+        keep = np.ones(len(pts_a), bool)
+        if hull_only:
+            support = pts_a @ dirs.T + rad_a[:, None]
+            keep = (support >= support.max(0, keepdims=True) - 1e-10).any(1)
         for p, r in zip(pts_a[keep], rad_a[keep], strict=True):
             bodies.append(i_b)
             points.append(p)
