@@ -9,6 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+import numpy as np
+
 from runner.config.loader import meta
 from runner.config.no_effect import acts_only_with, inert_on, inert_with
 from runner.config.strategies import STRATEGIES
@@ -169,8 +171,42 @@ class Fitness:
         ),
     )
 
+    noise_generations: tuple[int, ...] = field(
+        default=(),
+        metadata=meta(
+            doc="a curriculum of the training node noise: knot generations of a linear ramp "
+            "of its variance (noise_variances; before the first knot the first value, after "
+            "the last the last); empty: ctrnn.noise_variance in every generation",
+            ge=0,
+            increasing=True,
+        ),
+    )
+    noise_variances: tuple[float, ...] = field(
+        default=(),
+        metadata=meta(
+            doc="the training node noise's variance at each of noise_generations (replaces "
+            "ctrnn.noise_variance in evolution's episodes; replays keep ctrnn.noise_variance)",
+            ge=0,
+        ),
+    )
+
+    def noise_at(self, generation: int, default: float) -> float:
+        """The training node noise's variance at ``generation``: the linear ramp through
+        (``noise_generations``, ``noise_variances``), else ``default``."""
+        if not self.noise_generations:
+            return float(default)
+        return float(np.interp(generation, self.noise_generations, self.noise_variances))
+
     def check(self) -> list[tuple[str, str]]:
         errors = []
+        if len(self.noise_variances) != len(self.noise_generations):
+            errors.append(
+                (
+                    "noise_variances",
+                    f"needs one variance per generation of noise_generations "
+                    f"({len(self.noise_generations)}), got {len(self.noise_variances)}",
+                )
+            )
         if self.height_hi <= self.height_lo:
             errors.append(
                 ("height_hi", f"must be > height_lo = {self.height_lo}, got {self.height_hi}")

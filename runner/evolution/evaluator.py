@@ -10,6 +10,8 @@ deterministic episode, its node noise (if any) keyed by its own parameters
 (``genome_ids``).
 """
 
+import contextlib
+import math
 import zlib
 
 import numpy as np
@@ -134,6 +136,16 @@ class Evaluator:
             self.physics_cfg, self.model = p, model
         self.cfg = cfg
         self.settings.set(**EpisodeSettings.values_from_config(cfg, self.model))
+
+    @contextlib.contextmanager
+    def noise(self, variance: float):
+        """The episodes run inside take node noise of ``variance`` (a training curriculum's,
+        ``fitness.noise_at``); afterwards the config's ``ctrnn.noise_variance`` again."""
+        self.settings.set(noise_std=math.sqrt(variance))
+        try:
+            yield
+        finally:
+            self.settings.set(noise_std=math.sqrt(self.cfg.ctrnn.noise_variance))
 
     @property
     def n_steps(self) -> int:

@@ -22,6 +22,11 @@ a training draw of the perturbations keyed by (run seed, generation, trial) and 
 every genome of that run's generation (``runner.evolution.trials``); its fitness is the
 ``fitness.aggregate`` of their scores. The trials are extra bipeds of the same launches.
 The history's episode counts (``ended_*``, ``failed*``) count every trial.
+
+A curriculum (``fitness.noise_generations``, ``noise_variances``) ramps the training node
+noise over the generations: from a deterministic evaluation, where walkers are found, to
+the noise they must survive. A generation with neither node noise nor body perturbations
+runs each genome's identical trials once.
 """
 
 from __future__ import annotations
@@ -320,16 +325,25 @@ class Evolution:
         adapt = np.repeat([int(genome.get_strategy(r.strategy).adapts) for r in self.runs], pop)
         g, k = self.generation, cfg.fitness.trials
         model = self.evaluator.model
+        noise = cfg.fitness.noise_at(g, cfg.ctrnn.noise_variance)
+        # Without node noise or body perturbations a genome's trials are one episode run
+        # k times: it runs once and its score stands for all k (the same bits).
+        k_run = 1 if noise == 0 and not cfg.perturbation.acts else k
         # Biped (run i, genome j, trial t) is row (i * pop + j) * k + t: each genome's trials
         # side by side, under its run's draws of this generation.
         draws = trials.Draws.concat(
-            [trials.training(cfg, model, r.seed, g).tile(pop) for r in self.runs]
+            [trials.training(cfg, model, r.seed, g).rows(slice(k_run)).tile(pop) for r in self.runs]
         )
         t0 = time.monotonic()
-        fitness, scores, failed, result = self.evaluate_trials(
-            (weight, tau, bias0, adapt, sensor_weight, coef_gain), draws, k
-        )
+        with self.evaluator.noise(noise):
+            fitness, scores, failed, result = self.evaluate_trials(
+                (weight, tau, bias0, adapt, sensor_weight, coef_gain), draws, k_run
+            )
         eval_s = time.monotonic() - t0
+        bipeds, physics_steps = len(scores), int(result["steps"].sum())  # as run
+        if k_run < k:
+            scores, failed = np.repeat(scores, k), np.repeat(failed, k)
+            result = {name: np.repeat(v, k, axis=0) for name, v in result.items()}
         told = []
         for i, r in enumerate(self.runs):
             sl, slk = slice(i * pop, (i + 1) * pop), slice(i * pop * k, (i + 1) * pop * k)
@@ -354,8 +368,8 @@ class Evolution:
         self.generation += 1
         return {
             "eval_s": eval_s,
-            "bipeds": len(scores),
-            "physics_steps": int(result["steps"].sum()),
+            "bipeds": bipeds,
+            "physics_steps": physics_steps,
             "best": float(np.nanmax(self.history[:, g, 0])),
         }
 

@@ -122,6 +122,12 @@ def test_aggregates():
             "perturbation.push_window: must end within fitness.episode = 2 s for the push",
         ),
         ("robustness.robust_walkers=20", "robustness.robust_walkers: must be at most trials"),
+        ("fitness.noise_generations=[0,5,3]", "fitness.noise_generations: must be increasing"),
+        (
+            "fitness.noise_generations=[0,5]",
+            "fitness.noise_variances: needs one variance per generation of noise_generations "
+            "(2), got 0",
+        ),
     ],
 )
 def test_bad_values_are_one_line_exit_2_and_nothing_written(tmp_path, sets, message):
@@ -134,6 +140,13 @@ def test_bad_values_are_one_line_exit_2_and_nothing_written(tmp_path, sets, mess
     errors = [line for line in r.stderr.splitlines() if not line.startswith("[Taichi]")]
     assert len(errors) == 1 and message in errors[0], r.stderr
     assert not out.exists()
+
+
+def test_the_noise_curriculum_ramps_between_its_knots():
+    f = dataclasses.replace(Fitness(), noise_generations=(10, 30), noise_variances=(0.0, 1e-4))
+    got = [f.noise_at(g, 0.5) for g in (0, 10, 20, 30, 100)]
+    np.testing.assert_allclose(got, [0.0, 0.0, 5e-5, 1e-4, 1e-4], rtol=1e-12, atol=0)
+    assert Fitness().noise_at(7, 0.5) == 0.5  # no curriculum: ctrnn.noise_variance
 
 
 # ---------------------------------------------------------------------------
@@ -259,3 +272,22 @@ def test_a_runs_trials_do_not_depend_on_the_other_runs(toy_ev, tmp_path):
     np.testing.assert_array_equal(alone.history[0], both.history[1])
     np.testing.assert_array_equal(alone.states[0].genomes, both.states[1].genomes)
     ev.configure(toy_ev[0])
+
+
+def test_a_noise_curriculum_starts_as_the_deterministic_evaluation(toy_ev, tmp_path):
+    """Under a curriculum from variance 0, the generations before the noise are the
+    paper's deterministic evaluation bit for bit (each genome's identical trials run once,
+    every trial counted); the noisy generations score otherwise, and the episodes after
+    evolution (replays) keep ``ctrnn.noise_variance``."""
+    cfg, ev = toy_ev
+    schedule = {"noise_generations": (1, 2), "noise_variances": (0.0, 0.05)}
+    plain = _evolution(cfg, ev, tmp_path / "plain")
+    plain.run()
+    ramp_cfg = _with(cfg, fitness={"trials": 3, "aggregate": "min", **schedule})
+    ramp = _evolution(ramp_cfg, ev, tmp_path / "ramp")
+    ramp.run()
+    np.testing.assert_array_equal(ramp.history[:, :2, :3], plain.history[:, :2, :3])
+    assert np.all(ramp.history[:, :2, 5:8].sum(axis=2) == cfg.evolution.population * 3)
+    assert np.all(ramp.history[:, 2, 0] != plain.history[:, 2, 0])  # generation 2: noisy
+    assert float(ev.settings.value("noise_std")) == 0.0  # the config's noise again
+    ev.configure(cfg)
