@@ -54,7 +54,9 @@ class ModelFields:
     of tuples: the DoFs j <= i on body(i)'s path to the root, for the CRBA).
     Attributes (fields, float64 unless said):
         body_mass (n_bodies,) kg; body_com (n_bodies,) vec3 m; body_inertia (n_bodies,)
-        mat3 kg m^2; body_pos (n_bodies,) vec3 m; body_rot (n_bodies,) mat3;
+        mat3 kg m^2; body_pos (n_bodies,) vec3 m (with cand_pos and cand_radius: the
+        body every biped gets at ``kernel_clear``; the kernels read each biped's own,
+        ``StateFields``' body fields); body_rot (n_bodies,) mat3;
         joint_axis (n_joints,) vec3; joint_limit_lo / hi (n_joints,) rad;
         dof_mask (n_bodies, n_dofs) 1.0 where DoF k moves body b;
         cand_body (n_cand,) i32; cand_pos (n_cand,) vec3 m (body frame); cand_radius m.
@@ -231,8 +233,12 @@ class StateFields:
         qvel Vector(n_dofs) (see physics/kinematics.py); errno i32 (0 ok, ERROR_NAMES).
     Inputs: joint_target_vel rad/s and joint_max_torque N m, [i_e, i_j]; joint_applied
         [i_e, i_j] N m, a torque applied at the hinge besides the motor (a spring actuator;
-        zero unless a caller sets it); body_mass_scale [i_e, i_b], a factor on the body's
-        mass and inertia (1 after ``kernel_clear``; a per-biped jitter of the model's).
+        zero unless a caller sets it).
+    Body (per biped, the model's after ``kernel_clear``; ``body_arrays`` and
+        ``BipedSim.set_bodies`` give each biped its own: another morphology of the same
+        structure, a mass jitter): body_mass [i_e, i_b] kg, body_com vec3 m, body_inertia
+        mat3 kg m^2 (about the com, body frame), body_pos vec3 m (the joint anchor in the
+        parent's frame); cand_pos [i_e, i_k] vec3 m (body frame), cand_radius m.
     Outputs: joint_torque [i_e, i_j] N m (motor torque of the last step); n_contacts,
         contact_cand, contact_pos (m), contact_dist (m, < 0 penetrating), contact_plane
         (the ground plane it touches) [i_e, i_c].
@@ -272,7 +278,10 @@ class StateFields:
         self.joint_max_torque = ti.field(F, (n, nj))
         self.joint_torque = ti.field(F, (n, nj))
         self.joint_applied = ti.field(F, (n, nj))
-        self.body_mass_scale = ti.field(F, (n, nb))
+        nk = mf.n_cand
+        self.body_mass, self.body_com = ti.field(F, (n, nb)), v3(n, nb)
+        self.body_inertia, self.body_pos = m3(n, nb), v3(n, nb)
+        self.cand_pos, self.cand_radius = v3(n, nk), ti.field(F, (n, nk))
         self.limit_lambda = ti.field(F, (n, nj, 2))
         self.motor_lambda = ti.field(F, (n, nj))
         self.cand_lambda = ti.field(F, (n, max(mf.n_cand, 1) * MAX_PLANES, 3))
@@ -311,6 +320,33 @@ class StateFields:
         self.row_act = ti.field(ti.i32, (n, mr))
         self.direct_matrix = ti.field(F, (n, nd, nd))
         self.row_kind, self.row_slot = ti.field(ti.i32, (n, mr)), ti.field(ti.i32, (n, mr))
+
+
+BODY_FIELDS = ("body_mass", "body_com", "body_inertia", "body_pos", "cand_pos", "cand_radius")
+
+
+def body_arrays(model: BipedModel, mass_scale=None) -> dict[str, np.ndarray]:
+    """Rows ``[B, ...]`` of ``StateFields``'s per-biped body fields (``BODY_FIELDS``) for
+    bipeds of the body ``model``: its masses and inertias times ``mass_scale`` [B,
+    n_bodies] (None: one row, the model's own), its coms, joint anchors and contact points.
+    The rows of several models of one structure concatenate into a batch of morphologies."""
+    scale = np.ones((1, model.n_bodies)) if mass_scale is None else np.asarray(mass_scale, float)
+    _, cand_pos, cand_radius = contact_candidates(model)
+    rows = lambda a: np.broadcast_to(a, (len(scale), *np.shape(a)))  # noqa: E731
+    return {
+        "body_mass": model.body_mass[None] * scale,
+        "body_com": rows(model.body_com),
+        "body_inertia": model.body_inertia[None] * scale[:, :, None, None],
+        "body_pos": rows(model.body_pos),
+        "cand_pos": rows(cand_pos),
+        "cand_radius": rows(cand_radius),
+    }
+
+
+def load_bodies(state: StateFields, arrays: dict[str, np.ndarray]) -> None:
+    """Take ``body_arrays``' rows, one per biped slot (``state.n_envs`` of them)."""
+    for name in BODY_FIELDS:
+        _field_from(getattr(state, name), arrays[name])
 
 
 def _pad(a: np.ndarray, n: int) -> np.ndarray:
@@ -360,11 +396,7 @@ def kernel_energy(
         out[i_e, 0] = ke
         pe = ti.cast(0.0, F)
         for i_b in ti.static(range(model.n_bodies)):
-            pe -= (
-                model.body_mass[i_b]
-                * state.body_mass_scale[i_e, i_b]
-                * params.gravity[None].dot(state.xcom[i_e, i_b])
-            )
+            pe -= state.body_mass[i_e, i_b] * params.gravity[None].dot(state.xcom[i_e, i_b])
         out[i_e, 1] = pe
 
 
@@ -379,13 +411,19 @@ def kernel_dynamics(model: ti.template(), state: ti.template(), params: ti.templ
 
 
 @ti.kernel
-def kernel_clear(state: ti.template()):
-    """Zero velocities, warm starts, inputs and error codes; the model's masses (scale 1)."""
+def kernel_clear(model: ti.template(), state: ti.template()):
+    """Zero velocities, warm starts, inputs and error codes; every biped the model's body."""
     for i_e in range(state.n_envs):
         for k in range(state.qvel.shape[1]):
             state.qvel[i_e, k] = 0.0
-        for i_b in range(state.body_mass_scale.shape[1]):
-            state.body_mass_scale[i_e, i_b] = 1.0
+        for i_b in range(model.n_bodies):
+            state.body_mass[i_e, i_b] = model.body_mass[i_b]
+            state.body_com[i_e, i_b] = model.body_com[i_b]
+            state.body_inertia[i_e, i_b] = model.body_inertia[i_b]
+            state.body_pos[i_e, i_b] = model.body_pos[i_b]
+        for i_k in range(model.n_cand):
+            state.cand_pos[i_e, i_k] = model.cand_pos[i_k]
+            state.cand_radius[i_e, i_k] = model.cand_radius[i_k]
         state.errno[i_e] = 0
         state.n_contacts[i_e] = 0
         for i_j in range(state.joint_q.shape[1]):
@@ -487,7 +525,7 @@ class BipedSim:
         """
         m, n = self.model_np, self.n_envs
         p0, q0, j0 = m.standing_pose(self.ground.slope_at(0.0))
-        kernel_clear(self.state)
+        kernel_clear(self.model, self.state)
         self.state.base_pos.from_numpy(_rows(p0 if base_pos is None else base_pos, n, 3))
         quat = _rows(q0 if base_quat is None else base_quat, n, 4)
         self.state.base_quat.from_numpy(quat / np.linalg.norm(quat, axis=1, keepdims=True))
@@ -497,6 +535,24 @@ class BipedSim:
         if qvel is not None:
             self.state.qvel.from_numpy(_rows(qvel, n, max(m.n_dofs, 1)))
         self.state.joint_max_torque.from_numpy(_rows(_pad(m.joint_max_torque, nj), n, nj))
+
+    def set_bodies(self, models=None, mass_scale=None):
+        """Give each biped its own body until the next reset(): ``models``, N BipedModels of
+        this model's structure (None: this model for every biped), and ``mass_scale`` (N,
+        n_bodies), a factor on each body's mass and inertia (None: 1). ValueError for a
+        model of another structure."""
+        n = self.n_envs
+        models = [self.model_np] * n if models is None else list(models)
+        scale = np.ones((n, self.model_np.n_bodies)) if mass_scale is None else mass_scale
+        if len(models) != n or len(scale) != n:
+            raise ValueError(f"set_bodies needs one model and one scale row per biped ({n})")
+        own = self.model.structure(self.model_np)
+        if any(self.model.structure(m) != own for m in models):
+            raise ValueError(
+                "set_bodies: a model of another structure (counts, topology, contact points)"
+            )
+        rows = [body_arrays(m, scale[i : i + 1]) for i, m in enumerate(models)]
+        load_bodies(self.state, {k: np.concatenate([r[k] for r in rows]) for k in BODY_FIELDS})
 
     def set_motors(self, target_vel, max_torque=None):
         """Motor commands: target rates (N, n_joints) rad/s, optional bounds (N, n_joints) N m."""
@@ -553,9 +609,8 @@ class BipedSim:
     def com(self) -> np.ndarray:
         """(N, 3) m, the whole-body centre of mass."""
         self._forward()
-        xcom = self.state.xcom.to_numpy()
-        mass = self.model_np.body_mass
-        return (xcom * mass[None, :, None]).sum(1) / mass.sum()
+        xcom, mass = self.state.xcom.to_numpy(), self.state.body_mass.to_numpy()
+        return (xcom * mass[:, :, None]).sum(1) / mass.sum(1, keepdims=True)
 
     def contacts(self):
         """Active contacts of the last step.
@@ -572,11 +627,11 @@ class BipedSim:
         """(N,) m, the deepest penetration of any candidate point at the current state."""
         pos = self.body_pos()
         rot = self.body_rot()
-        cb, cp, cr = self.model.cand_body.to_numpy(), self.model.cand_pos.to_numpy(), None
-        cr = self.model.cand_radius.to_numpy()
-        world = pos[:, cb] + np.einsum("nkij,kj->nki", rot[:, cb], cp)
+        cb, cp = self.model.cand_body.to_numpy(), self.state.cand_pos.to_numpy()
+        cr = self.state.cand_radius.to_numpy()
+        world = pos[:, cb] + np.einsum("nkij,nkj->nki", rot[:, cb], cp)
         separation, _ = self.ground.separation(world)
-        return np.maximum(-(separation - cr[None]).min(1), 0.0)
+        return np.maximum(-(separation - cr).min(1), 0.0)
 
     def energy(self):
         """(kinetic (N,), potential (N,)) J, potential relative to z = 0."""

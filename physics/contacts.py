@@ -120,8 +120,8 @@ def func_contacts(model: ti.template(), state: ti.template(), params: ti.templat
     for i_k in range(model.n_cand):
         i_b = model.cand_body[i_k]
         rot = state.xrot[i_e, i_b]
-        p = state.xpos[i_e, i_b] + rot @ model.cand_pos[i_k]
-        radius = model.cand_radius[i_k]
+        p = state.xpos[i_e, i_b] + rot @ state.cand_pos[i_e, i_k]
+        radius = state.cand_radius[i_e, i_k]
         for plane in range(params.n_planes[None]):
             normal = params.plane_normal[plane]
             dist = normal.dot(p) - params.plane_offset[plane] - radius

@@ -42,7 +42,7 @@ def func_mass_matrix(model: ti.template(), state: ti.template(), i_e):
     the composite inertias.
     """
     for i_b in range(model.n_bodies):
-        m = model.body_mass[i_b] * state.body_mass_scale[i_e, i_b]
+        m = state.body_mass[i_e, i_b]
         c = state.xcom[i_e, i_b]
         state.subtree_mass[i_e, i_b] = m
         state.subtree_first_moment[i_e, i_b] = m * c
@@ -151,7 +151,7 @@ def func_bias_forces(model: ti.template(), state: ti.template(), i_e, gravity):
             av = state.acc_v[i_e, par] + cv
         state.acc_w[i_e, i_b] = aw
         state.acc_v[i_e, i_b] = av
-        m = model.body_mass[i_b] * state.body_mass_scale[i_e, i_b]
+        m = state.body_mass[i_e, i_b]
         c = state.xcom[i_e, i_b]
         h = m * c
         rot_o = func_rot_inertia_origin(m, c, state.xinert[i_e, i_b])

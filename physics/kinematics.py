@@ -96,7 +96,7 @@ def func_forward_kinematics(model: ti.template(), state: ti.template(), i_e):
             @ model.body_rot[i_b]
             @ func_axis_angle_mat(model.joint_axis[i_j], state.joint_q[i_e, i_j])
         )
-        pos = state.xpos[i_e, par] + r_par @ model.body_pos[i_b]
+        pos = state.xpos[i_e, par] + r_par @ state.body_pos[i_e, i_b]
         a = rot @ model.joint_axis[i_j]
         state.dof_a[i_e, nbd + i_j] = a
         state.dof_u[i_e, nbd + i_j] = pos.cross(a)
@@ -104,9 +104,8 @@ def func_forward_kinematics(model: ti.template(), state: ti.template(), i_e):
         state.xpos[i_e, i_b] = pos
     for i_b in range(model.n_bodies):
         rot = state.xrot[i_e, i_b]
-        state.xcom[i_e, i_b] = state.xpos[i_e, i_b] + rot @ model.body_com[i_b]
-        inertia = model.body_inertia[i_b] * state.body_mass_scale[i_e, i_b]
-        state.xinert[i_e, i_b] = rot @ inertia @ rot.transpose()
+        state.xcom[i_e, i_b] = state.xpos[i_e, i_b] + rot @ state.body_com[i_e, i_b]
+        state.xinert[i_e, i_b] = rot @ state.body_inertia[i_e, i_b] @ rot.transpose()
     if ti.static(nbd == 6):
         p0 = state.xpos[i_e, 0]
         for k in range(3):

@@ -229,7 +229,7 @@ def func_com(model: ti.template(), state: ti.template(), i_e):
     total = ti.cast(0.0, ti.f64)
     com = ti.Vector.zero(ti.f64, 3)
     for i_b in ti.static(range(model.n_bodies)):
-        m = model.body_mass[i_b] * state.body_mass_scale[i_e, i_b]
+        m = state.body_mass[i_e, i_b]
         total += m
         com += m * state.xcom[i_e, i_b]
     return com / total

@@ -1,4 +1,4 @@
-"""The per-biped mass factor (``state.body_mass_scale``, a trial's mass jitter, issue 21)
+"""The per-biped mass factor (``BipedSim.set_bodies``' mass_scale, a trial's mass jitter, issue 21)
 against what it must mean: a factor on a body's mass and inertia.
 
 - Energy: with every body of a biped at factor s, its potential energy is s times that at
@@ -37,7 +37,7 @@ def test_the_factor_scales_energy_and_leaves_the_free_motion(simple):
     scale[1] = 2.0
     thigh = list(m.body_name).index(next(b for b in m.body_name if "thigh" in b))
     scale[2, thigh] = 3.0
-    sim.state.body_mass_scale.from_numpy(scale)
+    sim.set_bodies(mass_scale=scale)
     ke, pe = sim.energy()
     rates = sim.qvel()[0, m.n_base_dofs :]
     rotor = 0.5 * (m.joint_armature * rates**2).sum()
