@@ -373,7 +373,8 @@ _AXIS_FLEX = (0.0, -1.0, 0.0)  # hip, knee, shoulder, neck: positive swings forw
 _AXIS_ANKLE = (0.0, 1.0, 0.0)  # ankle: negative lifts the toe
 
 
-def _add_leg(bld: _Builder, side: str, parent: int, hip_pos, fmax: float, foot):
+def _add_leg(bld: _Builder, side: str, parent: int, hip_pos, fmax: float, foot, leg):
+    thigh_length, shank_length, radius = leg
     lo, hi = HIP_RANGE
     thigh = bld.body(
         f"{side}_thigh",
@@ -381,21 +382,21 @@ def _add_leg(bld: _Builder, side: str, parent: int, hip_pos, fmax: float, foot):
         hip_pos,
         joint=dict(name=f"{side}_hip", axis=_AXIS_FLEX, lo=lo, hi=hi, fmax=fmax),
     )
-    bld.geom(thigh, "cylinder", (0.0, 0.0, -LEG_LENGTH / 2), (LEG_RADIUS, LEG_LENGTH / 2, 0.0))
+    bld.geom(thigh, "cylinder", (0.0, 0.0, -thigh_length / 2), (radius, thigh_length / 2, 0.0))
     lo, hi = KNEE_RANGE
     shank = bld.body(
         f"{side}_shank",
         thigh,
-        (0.0, 0.0, -LEG_LENGTH),
+        (0.0, 0.0, -thigh_length),
         joint=dict(name=f"{side}_knee", axis=_AXIS_FLEX, lo=lo, hi=hi, fmax=fmax),
     )
-    bld.geom(shank, "cylinder", (0.0, 0.0, -LEG_LENGTH / 2), (LEG_RADIUS, LEG_LENGTH / 2, 0.0))
+    bld.geom(shank, "cylinder", (0.0, 0.0, -shank_length / 2), (radius, shank_length / 2, 0.0))
     lo, hi = ANKLE_RANGE
     foot_arc_deg, segment_length = foot
     foot_body = bld.body(
         f"{side}_foot",
         shank,
-        (0.0, 0.0, -LEG_LENGTH),
+        (0.0, 0.0, -shank_length),
         joint=dict(name=f"{side}_ankle", axis=_AXIS_ANKLE, lo=lo, hi=hi, fmax=fmax),
     )
     half = np.array([segment_length, FOOT_BOX[1], FOOT_BOX[2]]) / 2
@@ -442,7 +443,10 @@ def build_model(
     joint_armature: float = 0.01,
     foot_arc_deg: float = 6.0,
     foot_segment_length: float = FOOT_BOX[0],
-    leg_spacing: float = 0.2,
+    leg_spacing: float = HIP_LENGTH,
+    thigh_length: float = LEG_LENGTH,
+    shank_length: float = LEG_LENGTH,
+    leg_radius: float = LEG_RADIUS,
     contact_points: str = "hull",
     box_size=(0.1, 0.1, 0.1),
     pendulum_length: float = 1.0,
@@ -469,6 +473,9 @@ def build_model(
             a 3 cm sole; see docs/interpretation.md, Physics).
         leg_spacing: m, lateral distance between the two hip joints (the hip cylinder's
             length for the simple biped).
+        thigh_length, shank_length, leg_radius: m, the legs' cylinders (Table 1: 0.5,
+            0.5 and 0.05); the hip (the trunk for "complete") stands 0.02 m above the
+            straight legs.
         contact_points: "hull": only the candidate points on each body's convex hull
             (the only ones a plane can touch first); "all": every box corner, rim point
             and sphere, as ODE collides each box geom of a foot with the plane, so that
@@ -490,6 +497,10 @@ def build_model(
         foot_arc_deg=foot_arc_deg,
         foot_segment_length=foot_segment_length,
         contact_points=contact_points,
+        leg_spacing=leg_spacing,
+        thigh_length=thigh_length,
+        shank_length=shank_length,
+        leg_radius=leg_radius,
     )
     if contact_points not in CONTACT_POINTS:
         raise ValueError(f"contact_points must be one of {CONTACT_POINTS}, not {contact_points!r}")
@@ -499,23 +510,24 @@ def build_model(
     fmax = float(motor_max_torque)
     half_w = leg_spacing / 2
     foot = (foot_arc_deg, foot_segment_length)
+    leg = (thigh_length, shank_length, leg_radius)
+    z_hip = thigh_length + shank_length + 0.02
     if kind == "simple":
         # Base frame at the hip cylinder's centre; the hinges sit at its two ends.
-        z0 = 2 * LEG_LENGTH + 0.02
-        base = bld.body("hip", -1, (0.0, 0.0, z0))
+        base = bld.body("hip", -1, (0.0, 0.0, z_hip))
         cyl_y = axis_angle_quat((1.0, 0.0, 0.0), _PI / 2)  # local z -> world y
-        bld.geom(base, "cylinder", (0.0, 0.0, 0.0), (HIP_RADIUS, HIP_LENGTH / 2, 0.0), cyl_y)
-        _add_leg(bld, "left", base, (0.0, half_w, 0.0), fmax, foot)
-        _add_leg(bld, "right", base, (0.0, -half_w, 0.0), fmax, foot)
+        bld.geom(base, "cylinder", (0.0, 0.0, 0.0), (HIP_RADIUS, leg_spacing / 2, 0.0), cyl_y)
+        _add_leg(bld, "left", base, (0.0, half_w, 0.0), fmax, foot, leg)
+        _add_leg(bld, "right", base, (0.0, -half_w, 0.0), fmax, foot, leg)
         return bld.build(kind, 6, params)
     if kind == "complete":
         if ninth_joint != "neck":
             raise ValueError(f"unknown ninth_joint {ninth_joint!r}; valid: neck")
         tx, ty, tz = TRUNK_SIZE
-        base = bld.body("trunk", -1, (0.0, 0.0, 2 * LEG_LENGTH + tz / 2 + 0.02))
+        base = bld.body("trunk", -1, (0.0, 0.0, z_hip + tz / 2))
         bld.geom(base, "box", (0.0, 0.0, 0.0), (tx / 2, ty / 2, tz / 2))
-        _add_leg(bld, "left", base, (0.0, half_w, -tz / 2), fmax, foot)
-        _add_leg(bld, "right", base, (0.0, -half_w, -tz / 2), fmax, foot)
+        _add_leg(bld, "left", base, (0.0, half_w, -tz / 2), fmax, foot, leg)
+        _add_leg(bld, "right", base, (0.0, -half_w, -tz / 2), fmax, foot, leg)
         lo, hi = SHOULDER_RANGE
         for side, sgn in (("left", _LEFT), ("right", _RIGHT)):
             arm = bld.body(

@@ -36,6 +36,29 @@ def test_masses_follow_volume_and_scale():
         assert np.all(np.linalg.eigvalsh(m.body_inertia[b]) > 0)
 
 
+def test_leg_geometry_moves_masses_anchors_and_the_stance():
+    """The morphology keys (issue 25): each segment's mass follows its own cylinder, the
+    joint anchors its lengths, and the standing pose still touches the plane."""
+    m = build_model("simple", thigh_length=0.4, shank_length=0.6, leg_radius=0.04,
+                    leg_spacing=0.3)  # fmt: skip
+    names = list(m.body_name)
+    thigh, shank = names.index("left_thigh"), names.index("left_shank")
+    foot = names.index("left_foot")
+    assert m.body_mass[thigh] == pytest.approx(np.pi * 0.04**2 * 0.4 * 1000.0, rel=1e-12)
+    assert m.body_mass[shank] == pytest.approx(np.pi * 0.04**2 * 0.6 * 1000.0, rel=1e-12)
+    np.testing.assert_allclose(m.body_pos[shank], [0.0, 0.0, -0.4], atol=_TOL_GEOM)
+    np.testing.assert_allclose(m.body_pos[foot], [0.0, 0.0, -0.6], atol=_TOL_GEOM)
+    np.testing.assert_allclose(abs(m.body_pos[thigh][1]), 0.15, atol=_TOL_GEOM)
+    hip = np.pi * 0.05**2 * 0.3 * 1000.0  # the hip cylinder spans the leg spacing
+    assert m.body_mass[0] == pytest.approx(hip, rel=1e-12)
+    pos, quat, q = m.standing_pose(0.0)
+    body_pos, body_rot = m.body_world_poses(pos, quat, q)
+    cb, cp, cr = contact_candidates(m)
+    world = body_pos[cb] + np.einsum("kij,kj->ki", body_rot[cb], cp)
+    assert (world[:, 2] - cr).min() == pytest.approx(0.0, abs=_TOL_GEOM)
+    assert pos[2] == pytest.approx(build_model("simple").standing_pose(0.0)[0][2], abs=0.01)
+
+
 def test_limits_of_table_1():
     m = build_model("complete")
     lo = dict(zip(m.joint_name, m.joint_limit_lo, strict=True))
