@@ -143,6 +143,28 @@ class Physics:
             le=0.1,
         ),
     )
+    thigh_length: float = field(
+        default=_M["thigh_length"],
+        metadata=meta(doc="each thigh cylinder's length (Table 1: 0.5)", unit="m", gt=0, le=1),
+    )
+    shank_length: float = field(
+        default=_M["shank_length"],
+        metadata=meta(doc="each shank cylinder's length (Table 1: 0.5)", unit="m", gt=0, le=1),
+    )
+    leg_radius: float = field(
+        default=_M["leg_radius"],
+        metadata=meta(doc="the thigh and shank cylinders' radius (Table 1: 0.05)", unit="m", gt=0),
+    )
+    leg_spacing: float = field(
+        default=_M["leg_spacing"],
+        metadata=meta(
+            doc="lateral distance between the hip joints, the hip cylinder's length for the "
+            "simple biped (Table 1: 0.2)",
+            unit="m",
+            gt=0,
+            le=1,
+        ),
+    )
     dt: float = field(default=0.01, metadata=meta(doc="physics time step", unit="s", gt=0))
     armature: float = field(
         default=_solver.DEFAULT_ARMATURE,
@@ -237,6 +259,18 @@ class Physics:
         default=_solver.DEFAULT_MAX_CONTACTS,
         metadata=meta(doc="contact points per biped before an overflow error", ge=1),
     )
+
+    def check(self) -> list[tuple[str, str]]:
+        shortest = min(self.thigh_length, self.shank_length)
+        if self.leg_radius >= shortest:
+            return [
+                (
+                    "leg_radius",
+                    f"must be smaller than the shortest leg segment ({shortest:g} m), "
+                    f"got {self.leg_radius:g}",
+                )
+            ]
+        return []
 
     @property
     def body(self) -> Body:

@@ -63,6 +63,10 @@ def build_biped(physics_cfg):
         foot_arc_deg=physics_cfg.foot_arc_deg,
         foot_segment_length=physics_cfg.foot_segment_length,
         contact_points=physics_cfg.contact_points,
+        thigh_length=physics_cfg.thigh_length,
+        shank_length=physics_cfg.shank_length,
+        leg_radius=physics_cfg.leg_radius,
+        leg_spacing=physics_cfg.leg_spacing,
     )
     body = physics_cfg.body
     return build_model(body.kind, **kwargs, **dict(body.options))

@@ -102,6 +102,19 @@ def test_all_errors_at_once_with_lines(write):
             "[fig1]\nwindow = 0.01\n",
             "walk.toml:4: fig1.window: must be at least ctrnn.dt = 0.1, got 0.01",
         ),
+        (
+            "[physics]\nthigh_length = -0.4\n",
+            "walk.toml:4: physics.thigh_length: must be > 0, got -0.4",
+        ),
+        (
+            "[physics]\nleg_spacing = 1.5\n",
+            "walk.toml:4: physics.leg_spacing: must be <= 1, got 1.5",
+        ),
+        (
+            "[physics]\nshank_length = 0.3\nleg_radius = 0.3\n",
+            "walk.toml:5: physics.leg_radius: must be smaller than the shortest leg segment "
+            "(0.3 m), got 0.3",
+        ),
     ],
 )
 def test_single_errors(write, body, expected):
