@@ -15,7 +15,7 @@ contacts and solver; ``physics.solver.func_step`` is what a larger episode kerne
 import numpy as np
 import taichi as ti
 
-from physics.contacts import contact_candidates
+from physics.contacts import candidate_mask, contact_candidates
 from physics.dynamics import func_bias_forces, func_mass_matrix
 from physics.ground import MAX_PLANES, Ground
 from physics.kinematics import F, func_body_twists, func_forward_kinematics
@@ -85,7 +85,8 @@ class ModelFields:
         mask = np.zeros((model.n_bodies, max(model.n_dofs, 1)))
         for i_b in range(model.n_bodies):
             mask[i_b, chain[i_b]] = 1.0
-        cb, cp, cr = contact_candidates(model)
+        self.cand_mask = candidate_mask(model)  # which sample points are candidates
+        cb, cp, cr = contact_candidates(model, self.cand_mask)
         self.n_cand = len(cb)
         nb, nj = model.n_bodies, max(model.n_joints, 1)
         self.body_mass = _field_from(ti.field(F, nb), model.body_mass)
@@ -102,6 +103,28 @@ class ModelFields:
         self.cand_body = _field_from(ti.field(ti.i32, self.n_cand), cb)
         self.cand_pos = _field_from(ti.Vector.field(3, F, self.n_cand), cp)
         self.cand_radius = _field_from(ti.field(F, self.n_cand), cr)
+
+    def bodies_of(self, models, mass_scale) -> dict[str, np.ndarray]:
+        """``body_arrays`` of one model per biped (another morphology of this body: its
+        candidates are the points ``cand_mask`` keeps), masses times ``mass_scale`` [B,
+        n_bodies]; ValueError for a model of another structure (counts, tree, or sample
+        points: a flat sole has fewer than an arched one)."""
+        m = self.model
+        rows = []
+        for i, model in enumerate(models):
+            same = (model.n_bodies, model.n_joints, model.n_dofs, model.n_base_dofs) == (
+                m.n_bodies,
+                m.n_joints,
+                m.n_dofs,
+                m.n_base_dofs,
+            ) and np.array_equal(model.body_parent, m.body_parent)
+            try:
+                if not same:
+                    raise ValueError("another tree")
+                rows.append(body_arrays(model, mass_scale[i : i + 1], self.cand_mask))
+            except ValueError as e:
+                raise ValueError(f"biped {i}: a model of another structure ({e})") from None
+        return {k: np.concatenate([r[k] for r in rows]) for k in BODY_FIELDS}
 
     def structure(self, model: BipedModel) -> tuple:
         """What the compiled kernels take from a model as constants (counts, topology,
@@ -123,8 +146,9 @@ class ModelFields:
         if self.structure(model) != self.structure(self.model):
             raise ValueError("the model's structure differs (another body kind)")
         self.model = model
+        self.cand_mask = candidate_mask(model)
         nj = max(model.n_joints, 1)
-        _, cp, cr = contact_candidates(model)
+        _, cp, cr = contact_candidates(model, self.cand_mask)
         _field_from(self.body_mass, model.body_mass)
         _field_from(self.body_com, model.body_com)
         _field_from(self.body_inertia, model.body_inertia)
@@ -325,13 +349,15 @@ class StateFields:
 BODY_FIELDS = ("body_mass", "body_com", "body_inertia", "body_pos", "cand_pos", "cand_radius")
 
 
-def body_arrays(model: BipedModel, mass_scale=None) -> dict[str, np.ndarray]:
+def body_arrays(model: BipedModel, mass_scale=None, mask=None) -> dict[str, np.ndarray]:
     """Rows ``[B, ...]`` of ``StateFields``'s per-biped body fields (``BODY_FIELDS``) for
     bipeds of the body ``model``: its masses and inertias times ``mass_scale`` [B,
-    n_bodies] (None: one row, the model's own), its coms, joint anchors and contact points.
-    The rows of several models of one structure concatenate into a batch of morphologies."""
+    n_bodies] (None: one row, the model's own), its coms, joint anchors and contact points
+    (those of ``mask``, a ``ModelFields.cand_mask``: the template's candidates; None: its
+    own). The rows of several models of one structure concatenate into a batch of
+    morphologies."""
     scale = np.ones((1, model.n_bodies)) if mass_scale is None else np.asarray(mass_scale, float)
-    _, cand_pos, cand_radius = contact_candidates(model)
+    _, cand_pos, cand_radius = contact_candidates(model, mask)
     rows = lambda a: np.broadcast_to(a, (len(scale), *np.shape(a)))  # noqa: E731
     return {
         "body_mass": model.body_mass[None] * scale,
@@ -546,13 +572,7 @@ class BipedSim:
         scale = np.ones((n, self.model_np.n_bodies)) if mass_scale is None else mass_scale
         if len(models) != n or len(scale) != n:
             raise ValueError(f"set_bodies needs one model and one scale row per biped ({n})")
-        own = self.model.structure(self.model_np)
-        if any(self.model.structure(m) != own for m in models):
-            raise ValueError(
-                "set_bodies: a model of another structure (counts, topology, contact points)"
-            )
-        rows = [body_arrays(m, scale[i : i + 1]) for i, m in enumerate(models)]
-        load_bodies(self.state, {k: np.concatenate([r[k] for r in rows]) for k in BODY_FIELDS})
+        load_bodies(self.state, self.model.bodies_of(models, scale))
 
     def set_motors(self, target_vel, max_torque=None):
         """Motor commands: target rates (N, n_joints) rad/s, optional bounds (N, n_joints) N m."""

@@ -39,18 +39,12 @@ def _fibonacci_sphere(n: int) -> np.ndarray:
     return np.stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)], 1)
 
 
-def contact_candidates(model: BipedModel, n_dirs: int = 6000):
-    """Candidate contact points of a model: hull-filtered, or every sample point (without
-    duplicates) when the model was built with ``contact_points="all"``.
-
-    Returns:
-        (cand_body (k,) int32, cand_pos (k, 3) m in the body frame, cand_radius (k,) m).
-    """
-    bodies, points, radii = [], [], []
-    hull_only = model.params.get("contact_points", "hull") == "hull"
-    dirs = _fibonacci_sphere(n_dirs)
+def _sample_points(model: BipedModel):
+    """Every geom sample point of each body, without duplicates: [(points (k, 3) m in the
+    body frame, radii (k,) m)] per body."""
+    out = []
     for i_b in range(model.n_bodies):
-        pts, rad = [], []
+        pts_a, rad_a = np.zeros((0, 3)), np.zeros(0)
         for g in np.flatnonzero(model.geom_body == i_b):
             for p, r in geom_sample_points(
                 model.geom_type[g],
@@ -59,25 +53,51 @@ def contact_candidates(model: BipedModel, n_dirs: int = 6000):
                 model.geom_size[g],
                 n_rim=N_RIM_POINTS,
             ):
-                if any(
-                    np.allclose(p, q, atol=1e-9) and abs(r - s) < 1e-12
-                    for q, s in zip(pts, rad, strict=True)
-                ):
+                # a point seen before (np.allclose's test against each earlier one)
+                near = np.abs(pts_a - p) <= 1e-9 + 1e-5 * np.abs(pts_a)
+                if (near.all(axis=1) & (np.abs(rad_a - r) < 1e-12)).any():
                     continue
-                pts.append(p)
-                rad.append(r)
-        pts_a, rad_a = np.array(pts), np.array(rad)
-        # Support value of each point in each direction; keep points that are (nearly)
-        # the support in at least one sampled direction, i.e. hull vertices.
+                pts_a, rad_a = np.vstack([pts_a, p]), np.append(rad_a, r)
+        out.append((pts_a, rad_a))
+    return out
+
+
+def candidate_mask(model: BipedModel, n_dirs: int = 6000) -> list[np.ndarray]:
+    """Per body, which of its sample points are candidates: those on the convex hull (the
+    support in one of ``n_dirs`` sampled directions), or all of them when the model was
+    built with ``contact_points="all"``."""
+    hull_only = model.params.get("contact_points", "hull") == "hull"
+    dirs = _fibonacci_sphere(n_dirs)
+    masks = []
+    for pts_a, rad_a in _sample_points(model):
         keep = np.ones(len(pts_a), bool)
         if hull_only:
             support = pts_a @ dirs.T + rad_a[:, None]
             keep = (support >= support.max(0, keepdims=True) - 1e-10).any(1)
-        for p, r in zip(pts_a[keep], rad_a[keep], strict=True):
-            bodies.append(i_b)
-            points.append(p)
-            radii.append(r)
-    return np.array(bodies, np.int32), np.array(points), np.array(radii)
+        masks.append(keep)
+    return masks
+
+
+def contact_candidates(model: BipedModel, mask: list[np.ndarray] | None = None):
+    """Candidate contact points of a model: ``candidate_mask``'s, or those of ``mask`` (a
+    template's ``candidate_mask``: a body of another morphology keeps the points its
+    template keeps, the same candidates in the same order; ValueError if its sample
+    points differ in number).
+
+    Returns:
+        (cand_body (k,) int32, cand_pos (k, 3) m in the body frame, cand_radius (k,) m).
+    """
+    samples = _sample_points(model)
+    if mask is None:
+        mask = candidate_mask(model)
+    bodies, points, radii = [], [], []
+    for i_b, ((pts_a, rad_a), keep) in enumerate(zip(samples, mask, strict=True)):
+        if len(keep) != len(pts_a):
+            raise ValueError(f"body {i_b} has {len(pts_a)} sample points, the mask {len(keep)}")
+        bodies += [i_b] * int(keep.sum())
+        points += list(pts_a[keep])
+        radii += list(rad_a[keep])
+    return np.array(bodies, np.int32), np.array(points).reshape(-1, 3), np.array(radii)
 
 
 @ti.func

@@ -37,7 +37,7 @@ EVOLUTION_KINDS: tuple[str, ...] = (
 # [execution] says where the GA runs are computed (runner/cluster/client.py).
 EVOLUTION_TABLES = (
     "ctrnn", "census", "physics", "evolution", "fitness", "coupling", "analysis", "sensors",
-    "perturbation", "robustness", "execution",
+    "morphology", "perturbation", "robustness", "execution",
 )  # fmt: skip
 TABLES: dict[str, tuple[str, ...]] = {
     "fig1_initial_conditions": ("ctrnn", "fig1"),

@@ -28,6 +28,7 @@ from runner.config.schema_body import Physics
 from runner.config.schema_evolution import Analysis, Coupling, Evolution, Fitness
 from runner.config.schema_execution import Execution
 from runner.config.schema_modulation import CoefSchedule, Modulation, as_schedule, speeds_per_knot
+from runner.config.schema_morphology import Morphology
 from runner.config.schema_networks import NTU as _NTU
 from runner.config.schema_networks import Census, CensusSetting, Fig1, Fig2  # noqa: F401 (re-exported)
 from runner.config.schema_perturbation import Perturbation, Robustness
@@ -226,6 +227,9 @@ class Config:
     )
     sensors: Sensors = field(
         default_factory=Sensors, metadata=meta(doc="body sensors into the networks (closed loop)")
+    )
+    morphology: Morphology = field(
+        default_factory=Morphology, metadata=meta(doc="body dimensions as genes (co-evolution)")
     )
     perturbation: Perturbation = field(
         default_factory=Perturbation, metadata=meta(doc="body perturbations of each trial")

@@ -13,6 +13,8 @@ from runner.config.kinds import EVOLUTION_KINDS
 from runner.config.loader import meta
 from runner.config.no_effect import NoEffect, inert_with
 
+MAX_SOLE_ARC = 0.16  # m, the longest sole arc: 6 of them make a 0.96 m sole
+
 
 @dataclass(frozen=True)
 class Body:
@@ -137,10 +139,11 @@ class Physics:
     foot_segment_length: float = field(
         default=_M["foot_segment_length"],
         metadata=meta(
-            doc="length along the foot of each of the 6 sole arcs (Table 1: 0.005, a 3 cm sole)",
+            doc="length along the foot of each of the 6 sole arcs (Table 1: 0.005, a 3 cm sole; "
+            "at most a 0.96 m sole)",
             unit="m",
             gt=0,
-            le=0.1,
+            le=MAX_SOLE_ARC,
         ),
     )
     thigh_length: float = field(

@@ -49,6 +49,7 @@ class Champion:
     sensor_weight: np.ndarray | None = None
     coef_gain: float = 0.0
     generation: int | None = None  # the generation whose best it is, when not the final one
+    body: tuple[tuple[str, float], ...] = ()  # its evolved [physics] dimensions ([morphology])
 
 
 def _champion(key: str, arrays: dict, generation: int | None = None) -> Champion:
@@ -66,6 +67,10 @@ def _champion(key: str, arrays: dict, generation: int | None = None) -> Champion
         arrays = {**arrays, **rows}
         chosen, what = generation, "generation"
     sensor_weight = arrays.get("final_sensor_weight")
+    body = ()
+    if "final_body" in arrays:
+        values = np.asarray(arrays["final_body"], dtype=np.float64)[0]
+        body = tuple(zip(map(str, arrays["body_keys"]), map(float, values), strict=True))
     return Champion(
         key=key,
         strategy=strategy,
@@ -78,6 +83,20 @@ def _champion(key: str, arrays: dict, generation: int | None = None) -> Champion
         bias0=np.asarray(arrays["final_bias0"]),
         sensor_weight=None if sensor_weight is None else np.asarray(sensor_weight)[0],
         coef_gain=float(np.ravel(arrays.get("final_coef_gain", [0.0]))[0]),
+        body=body,
+    )
+
+
+def body_config(cfg, champ: Champion):
+    """``cfg`` with the champion's body: its evolved dimensions in ``[physics]`` and
+    ``morphology.mode = "fixed"`` (its replays, recordings and champion file show the body
+    it evolved); ``cfg`` itself for a champion of a fixed body."""
+    if not champ.body:
+        return cfg
+    return dataclasses.replace(
+        cfg,
+        physics=dataclasses.replace(cfg.physics, **dict(champ.body)),
+        morphology=dataclasses.replace(cfg.morphology, mode="fixed"),
     )
 
 
@@ -165,10 +184,11 @@ def evaluate(cfg, champ: Champion, evaluator=None) -> tuple[float, dict]:
 
 
 def champion_toml(cfg, champ: Champion, gait: dict | None = None, header: str = "") -> str:
-    """A champion file: the resolved config of its run plus a ``[champion]`` table (its
-    decoded network and, when given, the gait it was committed with)."""
+    """A champion file: the resolved config of its run (with its body, ``body_config``)
+    plus a ``[champion]`` table (its decoded network and, when given, the gait it was
+    committed with)."""
     lines = [f"# {line}".rstrip() for line in header.splitlines()]
-    lines += [dump_config(cfg).rstrip(), "", f"[{CHAMPION_TABLE}]"]
+    lines += [dump_config(body_config(cfg, champ)).rstrip(), "", f"[{CHAMPION_TABLE}]"]
     weight = champ.weight[0] if champ.weight.ndim == 3 else champ.weight
     values = {
         "key": champ.key,

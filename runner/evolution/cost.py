@@ -61,7 +61,8 @@ def estimate(cfg) -> Cost | None:
         trials = point.fitness.trials  # every genome's episodes: extra bipeds of a launch
         steps += float(runs) * evo.population * evo.generations * n_steps * trials
         genes = max(
-            genome.genome_length(genome.get_strategy(s), n, point.sensors) for s in evo.strategies
+            genome.genome_length(genome.get_strategy(s), n, point.sensors, point.morphology)
+            for s in evo.strategies
         )
         # genomes, offspring and their decoded networks (float64 and float32 copies)
         ga = max(ga, float(runs) * evo.population * (3 * genes + 2 * (n * n + 2 * n)) * _F64)

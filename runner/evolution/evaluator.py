@@ -11,6 +11,7 @@ deterministic episode, its node noise (if any) keyed by its own parameters
 """
 
 import contextlib
+import dataclasses
 import math
 import zlib
 
@@ -28,6 +29,8 @@ from runner.evolution.episode import (
     EpisodeSettings,
     kernel_episode,
 )
+
+MAX_BODY_MODELS = 4096  # morphologies an evaluator keeps built (a few generations' worth)
 
 
 def genome_ids(weight, tau, bias0) -> np.ndarray:
@@ -89,6 +92,7 @@ class Evaluator:
         self.model = build_biped(p)
         self.n_neurons = self.model.n_joints
         self.model_fields = physics_api.ModelFields(self.model)
+        self._body_models: dict = {}  # body_model's, by their dimensions
         self.params = physics_api.SimParams(**self._sim_values(p))
         self.state = physics_api.StateFields(self.model_fields, self.capacity, p.max_contacts)
         self.net = CTRNNFields(self.capacity, self.n_neurons)
@@ -138,6 +142,7 @@ class Evaluator:
             self.model_fields.assign(model)
             self.params.set(**self._sim_values(p))
             self.physics_cfg, self.model = p, model
+            self._body_models.clear()
         self.cfg = cfg
         self.settings.set(**EpisodeSettings.values_from_config(cfg, self.model))
 
@@ -162,7 +167,17 @@ class Evaluator:
         slope = self.physics_cfg.ground_profile.slope_at(0.0)
         return trials.unperturbed(self.model, slope, genome_ids(weight, tau, bias0))
 
-    def evaluate(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None, draws=None):
+    def evaluate(
+        self,
+        weight,
+        tau,
+        bias0,
+        adapt,
+        sensor_weight=None,
+        coef_gain=None,
+        draws=None,
+        bodies=None,
+    ):
         """Run the episodes of a batch of networks under the configured settings
         (``configure``: adaptation rule, coef schedule, bias clip, coupling, band).
 
@@ -174,6 +189,9 @@ class Evaluator:
                 (``runner.evolution.genome.decode_sensors``); None: zeros (no sensors).
             draws: the B bipeds' trial draws (``runner.evolution.trials.Draws``); None:
                 ``unperturbed``.
+            bodies: per biped a dict of ``[physics]`` dimensions (``[morphology]``'s
+                genes), each biped the body they give, in its own standing pose under its
+                draw; None: every biped the configured body.
 
         Returns:
             dict of arrays: ``distance`` [B] (m, float64), ``ended`` (END_*), ``steps``
@@ -187,7 +205,8 @@ class Evaluator:
             sw = None if sensor_weight is None else sensor_weight[lo:hi]
             gain = None if coef_gain is None else coef_gain[lo:hi]
             part = None if draws is None else draws.rows(slice(lo, hi))
-            self.start(weight[lo:hi], tau[lo:hi], bias0[lo:hi], adapt[lo:hi], sw, gain, part)
+            body = None if bodies is None else bodies[lo:hi]
+            self.start(weight[lo:hi], tau[lo:hi], bias0[lo:hi], adapt[lo:hi], sw, gain, part, body)
             t = 0
             while t < self.n_steps:
                 t = self.advance(t, min(t + LAUNCH_STEPS, self.n_steps))
@@ -201,7 +220,15 @@ class Evaluator:
         return np.concatenate([np.asarray(a, dtype=np.float64), pad])
 
     def start(
-        self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None, draws=None
+        self,
+        weight,
+        tau,
+        bias0,
+        adapt,
+        sensor_weight=None,
+        coef_gain=None,
+        draws=None,
+        bodies=None,
     ) -> None:
         """Load a batch (at most ``capacity`` networks) and reset the bipeds; then
         ``advance`` runs the warm-up and the steps (arguments as ``evaluate``)."""
@@ -230,17 +257,54 @@ class Evaluator:
         self.episode.sensor_weight.from_numpy(self._pad(sensor_weight, 0.0).astype(np.float32))
         self.episode.coef_gain.from_numpy(self._pad(coef_gain, 0.0).astype(np.float32))
         physics_api.kernel_clear(self.model_fields, self.state)
-        pad = draws.rows(np.minimum(np.arange(self.capacity), b - 1))  # slots past b: unused
+        if bodies is not None:
+            draws = self._own_bodies(draws, bodies)
+        pad_rows = np.minimum(np.arange(self.capacity), b - 1)  # slots past b: unused
+        pad = draws.rows(pad_rows)
         self.state.base_pos.from_numpy(pad.base_pos)
         self.state.base_quat.from_numpy(pad.base_quat)
         self.state.joint_q.from_numpy(pad.joint_q)
         self.state.qvel.from_numpy(pad.qvel)
-        physics_api.load_bodies(self.state, physics_api.body_arrays(self.model, pad.mass_scale))
+        if bodies is None:
+            arrays = physics_api.body_arrays(self.model, pad.mass_scale)
+        else:
+            models = [self.body_model(bodies[i]) for i in pad_rows]
+            arrays = self.model_fields.bodies_of(models, pad.mass_scale)
+        physics_api.load_bodies(self.state, arrays)
         bound = float(self.physics_cfg.motor_max_torque)
         self.state.joint_max_torque.from_numpy(bound * pad.motor_scale)
         self.episode.motor_scale.from_numpy(pad.motor_scale)
         self.episode.push_step.from_numpy(pad.push_step)
         self.episode.push_dv.from_numpy(pad.push_dv)
+
+    def body_model(self, dims: dict):
+        """The configured body with the ``[physics]`` dimensions ``dims`` (kept for the
+        process: a population's elite and its trials share one)."""
+        key = tuple(sorted(dims.items()))
+        model = self._body_models.get(key)
+        if model is None:
+            if len(self._body_models) > MAX_BODY_MODELS:
+                self._body_models.clear()
+            model = build_biped(dataclasses.replace(self.physics_cfg, **dims))
+            self._body_models[key] = model
+        return model
+
+    def _own_bodies(self, draws: trials.Draws, bodies) -> trials.Draws:
+        """``draws`` with each biped's initial pose of its own body (the same joint offset)
+        and its push's velocity change for its own mass (the same impulse)."""
+        slope = self.physics_cfg.ground_profile.slope_at(0.0)
+        poses = []
+        dv = np.array(draws.push_dv, dtype=np.float64)
+        shared = (self.model.body_mass[None] * draws.mass_scale).sum(axis=1)
+        for i, dims in enumerate(bodies):
+            model = self.body_model(dims)
+            offset = draws.joint_offset[i]
+            poses.append(model.standing_pose(slope, offset if offset.any() else None))
+            dv[i] *= shared[i] / float((model.body_mass * draws.mass_scale[i]).sum())
+        base_pos, base_quat, joint_q = (np.array([p[k] for p in poses]) for k in range(3))
+        return dataclasses.replace(
+            draws, base_pos=base_pos, base_quat=base_quat, joint_q=joint_q, push_dv=dv
+        )
 
     def advance(self, t_begin: int, t_end: int, begin: bool | None = None) -> int:
         """Physics steps t_begin .. t_end-1 of the loaded batch, after the warm-up when

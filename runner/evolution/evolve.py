@@ -208,7 +208,10 @@ class Evolution:
             evaluator.configure(cfg)  # episode, coupling and fitness settings of this config
         self.ga_params = {
             s: ga.GAParams.from_config(
-                evo, genome.genome_length(genome.get_strategy(s), self.n_neurons, cfg.sensors)
+                evo,
+                genome.genome_length(
+                    genome.get_strategy(s), self.n_neurons, cfg.sensors, cfg.morphology
+                ),
             )
             for s in evo.strategies
         }
@@ -284,22 +287,36 @@ class Evolution:
     # -- one generation -----------------------------------------------------------------
 
     def decode(self, r: RunSpec, genomes: np.ndarray):
-        """(weight, tau, bias0, sensor_weight, coef_gain) of run ``r``'s genomes."""
-        c = self.cfg.ctrnn
+        """(weight, tau, bias0, sensor_weight, coef_gain, body) of run ``r``'s genomes;
+        body [G, n] holds the ``morphology.genes`` dimensions (n = 0 when fixed)."""
+        c, morph = self.cfg.ctrnn, self.cfg.morphology
         spec = genome.get_strategy(r.strategy)
-        core, sensor_genes = genome.split(spec, genomes, self.n_neurons)
+        core, sensor_genes, body_genes = genome.split(
+            spec, genomes, self.n_neurons, morph.n_genes()
+        )
         net = genome.decode(
             spec, core, self.n_neurons, c.weight_range, c.bias_range, c.tau_range, r.seed
         )
-        return net + self.cfg.sensors.decode(sensor_genes, self.n_neurons)
+        sensors = self.cfg.sensors.decode(sensor_genes, self.n_neurons)
+        return net + sensors + (morph.decode(body_genes),)
 
     def evaluate_trials(self, networks, draws, k: int):
         """(fitness [G], scores [G k], failed [G k], the evaluator's result) of G networks
-        ``(weight, tau, bias0, adapt, sensor_weight, coef_gain)``, each run k times, network
-        j's trial t under ``draws`` row j k + t; fitness is ``fitness.aggregate`` of its k."""
-        result = self.evaluator.evaluate(*(np.repeat(a, k, axis=0) for a in networks), draws=draws)
+        ``(weight, tau, bias0, adapt, sensor_weight, coef_gain, body)``, each run k times,
+        network j's trial t under ``draws`` row j k + t; fitness is ``fitness.aggregate`` of
+        its k."""
+        *nets, body = (np.repeat(a, k, axis=0) for a in networks)
+        result = self.evaluator.evaluate(*nets, draws=draws, bodies=self._bodies(body))
         scores, failed = score(result, self.cfg)
         return trials.aggregate(scores.reshape(-1, k), self.cfg.fitness), scores, failed, result
+
+    def _bodies(self, body: np.ndarray) -> list[dict] | None:
+        """Per biped the ``[physics]`` dimensions its body genes decode to (None: every
+        biped the config's body)."""
+        keys = self.cfg.morphology.genes
+        if not keys:
+            return None
+        return [dict(zip(keys, map(float, row), strict=True)) for row in body]
 
     def validate(self, r: RunSpec, genes: np.ndarray) -> np.ndarray:
         """[G] the score of each of run ``r``'s genomes ``genes`` (rows of NaN: NaN) on the
@@ -308,9 +325,9 @@ class Evolution:
         rows = np.flatnonzero(~np.isnan(genes).any(axis=1))
         if len(rows):
             draws = trials.validation(self.cfg, self.evaluator.model, r.seed)
-            weight, tau, bias0, sensor_weight, coef_gain = self.decode(r, genes[rows])
+            weight, tau, bias0, sensor_weight, coef_gain, body = self.decode(r, genes[rows])
             adapt = np.full(len(rows), int(genome.get_strategy(r.strategy).adapts))
-            nets = (weight, tau, bias0, adapt, sensor_weight, coef_gain)
+            nets = (weight, tau, bias0, adapt, sensor_weight, coef_gain, body)
             out[rows] = self.evaluate_trials(nets, draws.tile(len(rows)), len(draws))[0]
         return out
 
@@ -319,8 +336,8 @@ class Evolution:
         cfg, evo = self.cfg, self.cfg.evolution
         pop = evo.population
         decoded = [self.decode(r, ga.ask(s)) for r, s in zip(self.runs, self.states, strict=True)]
-        weight, tau, bias0, sensor_weight, coef_gain = (
-            np.concatenate([d[k] for d in decoded]) for k in range(5)
+        weight, tau, bias0, sensor_weight, coef_gain, body = (
+            np.concatenate([d[k] for d in decoded]) for k in range(6)
         )
         adapt = np.repeat([int(genome.get_strategy(r.strategy).adapts) for r in self.runs], pop)
         g, k = self.generation, cfg.fitness.trials
@@ -337,7 +354,7 @@ class Evolution:
         t0 = time.monotonic()
         with self.evaluator.noise(noise):
             fitness, scores, failed, result = self.evaluate_trials(
-                (weight, tau, bias0, adapt, sensor_weight, coef_gain), draws, k_run
+                (weight, tau, bias0, adapt, sensor_weight, coef_gain, body), draws, k_run
             )
         eval_s = time.monotonic() - t0
         bipeds, physics_steps = len(scores), int(result["steps"].sum())  # as run
@@ -458,7 +475,7 @@ class Evolution:
             key = f"{r.strategy}_{r.replicate:03d}"
             arrays[f"{key}_final_generation"] = np.array(chosen[i])
             for what, genes in (("final", final), ("generation", gens)):
-                weight, tau, bias, sensor_weight, coef_gain = self.decode(r, genes)
+                weight, tau, bias, sensor_weight, coef_gain, body = self.decode(r, genes)
                 arrays[f"{key}_{what}_genome"] = genes
                 arrays[f"{key}_{what}_weight"] = weight
                 arrays[f"{key}_{what}_tau"] = tau
@@ -466,6 +483,10 @@ class Evolution:
                 if self.cfg.sensors.acts:
                     arrays[f"{key}_{what}_sensor_weight"] = sensor_weight
                     arrays[f"{key}_{what}_coef_gain"] = coef_gain
+                if body.shape[1]:
+                    arrays[f"{key}_{what}_body"] = body
             arrays[f"{key}_generation_fitness"] = f
             arrays[f"{key}_seed"] = np.array(r.seed)
+            if self.cfg.morphology.genes:  # the [physics] keys of the body columns
+                arrays[f"{key}_body_keys"] = np.array(self.cfg.morphology.genes)
         self.rundir.write_npz(CHAMPIONS, **arrays)

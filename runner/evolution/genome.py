@@ -56,16 +56,18 @@ def settings_for(cfg, variant: str, noise_variance: float = 0.0, noise_seed: int
     )
 
 
-def genome_length(strategy: Strategy, n_neurons: int, sensors) -> int:
-    """Genes of a genome: the strategy's, then the sensors' (``[sensors]``)."""
-    return strategy.n_genes(n_neurons) + sensors.n_genes(n_neurons)
+def genome_length(strategy: Strategy, n_neurons: int, sensors, morphology) -> int:
+    """Genes of a genome: the strategy's, the sensors' (``[sensors]``), then the body's
+    (``[morphology]``)."""
+    return strategy.n_genes(n_neurons) + sensors.n_genes(n_neurons) + morphology.n_genes()
 
 
-def split(strategy: Strategy, genomes: np.ndarray, n_neurons: int):
-    """(the strategy's genes, the sensor genes) of genomes [B, genome_length]."""
+def split(strategy: Strategy, genomes: np.ndarray, n_neurons: int, n_body: int = 0):
+    """(the strategy's genes, the sensor genes, the last ``n_body``: the body genes) of
+    genomes [B, genome_length]."""
     genomes = np.asarray(genomes, dtype=np.float64)
-    k = strategy.n_genes(n_neurons)
-    return genomes[:, :k], genomes[:, k:]
+    k, end = strategy.n_genes(n_neurons), genomes.shape[1] - n_body
+    return genomes[:, :k], genomes[:, k:end], genomes[:, end:]
 
 
 def _scale(genes: np.ndarray, lo: float, hi: float) -> np.ndarray:

@@ -48,6 +48,9 @@ class Draws:
         net_id: [B] uint32, the node-noise key of each biped's network.
         base_pos: [B, 3] m, base_quat: [B, 4] (w, x, y, z), joint_q: [B, n_joints] rad,
             qvel: [B, n_dofs] the initial pose and generalised velocity.
+        joint_offset: [B, n_joints] rad, the drawn offset of the initial joint angles (what
+            ``joint_q`` adds to the standing pose before the limits' clip: a biped of
+            another body stands in its own pose under the same draw).
         push_step: [B] int32, the physics step before which the push acts (NO_PUSH: none).
         push_dv: [B, 3] m/s, the push's change of every body's velocity (world).
         motor_scale: [B, n_joints], factor on each motor's torque bound.
@@ -59,6 +62,7 @@ class Draws:
     base_quat: np.ndarray
     joint_q: np.ndarray
     qvel: np.ndarray
+    joint_offset: np.ndarray
     push_step: np.ndarray
     push_dv: np.ndarray
     motor_scale: np.ndarray
@@ -95,6 +99,7 @@ def unperturbed(model, slope_deg: float, net_id: np.ndarray) -> Draws:
         base_quat=np.tile(base_quat, (n, 1)),
         joint_q=np.tile(joint_q, (n, 1)),
         qvel=np.zeros((n, model.n_dofs)),
+        joint_offset=np.zeros((n, model.n_joints)),
         push_step=np.full(n, NO_PUSH, dtype=np.int32),
         push_dv=np.zeros((n, 3)),
         motor_scale=np.ones((n, model.n_joints)),
@@ -131,6 +136,7 @@ def draw(words, model, pert, slope_deg: float, dt: float, n_steps: int) -> Draws
         base_quat=base_quat[None],
         joint_q=joint_q[None],
         qvel=qvel[None],
+        joint_offset=(np.zeros(nj) if offset is None else offset)[None],
         push_step=np.array([push_step], dtype=np.int32),
         push_dv=push_dv[None],
         motor_scale=_factor(pert.motor_jitter, z_motor)[None],

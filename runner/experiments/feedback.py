@@ -122,7 +122,7 @@ def evolve_and_test(point, progress) -> dict:
 
 def test_row(cfg, point, champ, condition: str) -> dict:
     """One champion under one condition: its distance, end and gait class."""
-    t_cfg = condition_config(cfg, condition)
+    t_cfg = champions.body_config(condition_config(cfg, condition), champ)
     evaluator = champions.make_evaluator(t_cfg)
     fitness, result = champions.evaluate(t_cfg, champ, evaluator)
     ended = int(result["ended"][0])
@@ -261,7 +261,7 @@ def record_best(rundir, point, rows: list[dict]) -> None:
         return
     best = max(cells, key=lambda r: (r["distance_m"], -r["replicate"]))
     champ = champions.select(point.rundir.path, best["strategy"], best["replicate"])
-    t_cfg = condition_config(point.cfg, TRANSITION)
+    t_cfg = champions.body_config(condition_config(point.cfg, TRANSITION), champ)
     evaluator = champions.make_evaluator(t_cfg)
     traj = frames.frames(t_cfg, champ, evaluator)
     name = f"{point.values['controller']}__{TRANSITION}"

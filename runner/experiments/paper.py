@@ -100,6 +100,7 @@ def evolve_and_measure(point, top, progress, names: dict) -> dict:
 def champion_measures(cfg, run_dir, run_spec, evaluator) -> dict:
     """How one run's champion walks (re-evaluated) and its nodes' rhythm (open loop)."""
     champ = champions.select(run_dir, run_spec.strategy, run_spec.replicate)
+    cfg = champions.body_config(cfg, champ)
     fitness, result = champions.evaluate(cfg, champ, evaluator)
     ended = int(result["ended"][0])
     gait = frames.gait_of(cfg, champ, evaluator, ended)
@@ -125,6 +126,7 @@ def champion_measures(cfg, run_dir, run_spec, evaluator) -> dict:
         "robustness": robustness.champion_robustness(cfg, champ, evaluator),
         "hip": {**hip, "frequency_hz": hip["frequency"] * hz},
         "knee": None if knee is None else {**knee, "frequency_hz": knee["frequency"] * hz},
+        "body": dict(champ.body),  # its evolved [physics] dimensions ([morphology]); {}: fixed
     }
 
 

@@ -177,9 +177,12 @@ def champion_gaits(evolution: Evolution, progress) -> dict[str, list[dict]]:
     with progress.phase("champions' gaits"):
         for r in evolution.runs:
             champ = champions.select(evolution.rundir.path, r.strategy, r.replicate)
-            gait = frames.gait_of(cfg, champ, evaluator)
-            rob = robustness.champion_robustness(cfg, champ, evaluator)
-            out.setdefault(r.strategy, []).append({"key": champ.key, **gait, "robustness": rob})
+            c_cfg = champions.body_config(cfg, champ)
+            evaluator.configure(c_cfg)
+            gait = frames.gait_of(c_cfg, champ, evaluator)
+            rob = robustness.champion_robustness(c_cfg, champ, evaluator)
+            row = {"key": champ.key, **gait, "robustness": rob, "body": dict(champ.body)}
+            out.setdefault(r.strategy, []).append(row)
     return out
 
 

@@ -103,7 +103,8 @@ def champions_of(target: Path) -> list[tuple[str, object, object]]:
         prefix = "" if run_dir == target else f"{run_dir.relative_to(target)}/"
         for key in saved.champions(run_dir):
             strategy, _, replicate = key.rpartition("_")
-            out.append((prefix + key, cfg, champions.select(run_dir, strategy, int(replicate))))
+            champ = champions.select(run_dir, strategy, int(replicate))
+            out.append((prefix + key, champions.body_config(cfg, champ), champ))
     if not out:
         for path in sorted(target.glob("*.toml")):
             if f"[{champions.CHAMPION_TABLE}]" in path.read_text():

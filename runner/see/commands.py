@@ -233,7 +233,7 @@ def _champion_and_config(args, generation: int | None = None):
         cfg, champ, _ = champions.load_champion_file(args.dir, sets)
         return champ, cfg
     champ = champions.select(args.dir, args.strategy, args.run, args.rank, generation)
-    return champ, champions.run_config(args.dir, sets)
+    return champ, champions.body_config(champions.run_config(args.dir, sets), champ)
 
 
 def _load_or_report(command: str, load):

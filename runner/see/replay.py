@@ -70,7 +70,7 @@ def replay(
         cfg, champ, _ = champions.load_champion_file(source, sets)
     else:
         champ = champions.select(source, strategy, run, rank)
-        cfg = champions.run_config(source, sets)
+        cfg = champions.body_config(champions.run_config(source, sets), champ)
     changed = bool(sets)
     evaluator = champions.make_evaluator(cfg)
     fitness, result = champions.evaluate(cfg, champ, evaluator)

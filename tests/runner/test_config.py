@@ -139,7 +139,8 @@ def test_cross_section_check_on_defaults(write):
         (
             "zzz = 3\n",
             "walk.toml:1: zzz: unknown key (valid: experiment, ctrnn, fig1, fig2, census, "
-            "physics, evolution, fitness, coupling, analysis, modulation, sensors, perturbation, "
+            "physics, evolution, fitness, coupling, analysis, modulation, sensors, morphology, "
+            "perturbation, "
             "robustness, feedback, execution)",
         ),
         ("seed = 1\n", "walk.toml:1: seed: unknown key (did you mean 'experiment.seed'?)"),
