@@ -15,7 +15,7 @@ contacts and solver; ``physics.solver.func_step`` is what a larger episode kerne
 import numpy as np
 import taichi as ti
 
-from physics.contacts import candidate_mask, contact_candidates
+from physics.contacts import candidate_index, contact_candidates
 from physics.dynamics import func_bias_forces, func_mass_matrix
 from physics.ground import MAX_PLANES, Ground
 from physics.kinematics import F, func_body_twists, func_forward_kinematics
@@ -85,8 +85,8 @@ class ModelFields:
         mask = np.zeros((model.n_bodies, max(model.n_dofs, 1)))
         for i_b in range(model.n_bodies):
             mask[i_b, chain[i_b]] = 1.0
-        self.cand_mask = candidate_mask(model)  # which sample points are candidates
-        cb, cp, cr = contact_candidates(model, self.cand_mask)
+        self.cand_index = candidate_index(model)  # which sample points are candidates
+        cb, cp, cr = contact_candidates(model, self.cand_index)
         self.n_cand = len(cb)
         nb, nj = model.n_bodies, max(model.n_joints, 1)
         self.body_mass = _field_from(ti.field(F, nb), model.body_mass)
@@ -106,9 +106,10 @@ class ModelFields:
 
     def bodies_of(self, models, mass_scale) -> dict[str, np.ndarray]:
         """``body_arrays`` of one model per biped (another morphology of this body: its
-        candidates are the points ``cand_mask`` keeps), masses times ``mass_scale`` [B,
-        n_bodies]; ValueError for a model of another structure (counts, tree, or sample
-        points: a flat sole has fewer than an arched one)."""
+        candidates are the points ``cand_index`` picks), masses times ``mass_scale`` [B,
+        n_bodies]; ValueError for a model of another structure (counts, tree, or fewer
+        sample points). The template's picks are valid for a morphology whose sample
+        points coincide where the template's do: every arched sole (arc > 0)."""
         m = self.model
         rows = []
         for i, model in enumerate(models):
@@ -121,7 +122,7 @@ class ModelFields:
             try:
                 if not same:
                     raise ValueError("another tree")
-                rows.append(body_arrays(model, mass_scale[i : i + 1], self.cand_mask))
+                rows.append(body_arrays(model, mass_scale[i : i + 1], self.cand_index))
             except ValueError as e:
                 raise ValueError(f"biped {i}: a model of another structure ({e})") from None
         return {k: np.concatenate([r[k] for r in rows]) for k in BODY_FIELDS}
@@ -146,9 +147,9 @@ class ModelFields:
         if self.structure(model) != self.structure(self.model):
             raise ValueError("the model's structure differs (another body kind)")
         self.model = model
-        self.cand_mask = candidate_mask(model)
+        self.cand_index = candidate_index(model)
         nj = max(model.n_joints, 1)
-        _, cp, cr = contact_candidates(model, self.cand_mask)
+        _, cp, cr = contact_candidates(model, self.cand_index)
         _field_from(self.body_mass, model.body_mass)
         _field_from(self.body_com, model.body_com)
         _field_from(self.body_inertia, model.body_inertia)
@@ -349,15 +350,15 @@ class StateFields:
 BODY_FIELDS = ("body_mass", "body_com", "body_inertia", "body_pos", "cand_pos", "cand_radius")
 
 
-def body_arrays(model: BipedModel, mass_scale=None, mask=None) -> dict[str, np.ndarray]:
+def body_arrays(model: BipedModel, mass_scale=None, index=None) -> dict[str, np.ndarray]:
     """Rows ``[B, ...]`` of ``StateFields``'s per-biped body fields (``BODY_FIELDS``) for
     bipeds of the body ``model``: its masses and inertias times ``mass_scale`` [B,
     n_bodies] (None: one row, the model's own), its coms, joint anchors and contact points
-    (those of ``mask``, a ``ModelFields.cand_mask``: the template's candidates; None: its
-    own). The rows of several models of one structure concatenate into a batch of
+    (those of ``index``, a ``ModelFields.cand_index``: the template's candidates; None:
+    its own). The rows of several models of one structure concatenate into a batch of
     morphologies."""
     scale = np.ones((1, model.n_bodies)) if mass_scale is None else np.asarray(mass_scale, float)
-    _, cand_pos, cand_radius = contact_candidates(model, mask)
+    _, cand_pos, cand_radius = contact_candidates(model, index)
     rows = lambda a: np.broadcast_to(a, (len(scale), *np.shape(a)))  # noqa: E731
     return {
         "body_mass": model.body_mass[None] * scale,

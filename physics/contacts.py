@@ -39,65 +39,63 @@ def _fibonacci_sphere(n: int) -> np.ndarray:
     return np.stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)], 1)
 
 
-def _sample_points(model: BipedModel):
-    """Every geom sample point of each body, without duplicates: [(points (k, 3) m in the
-    body frame, radii (k,) m)] per body."""
-    out = []
-    for i_b in range(model.n_bodies):
-        pts_a, rad_a = np.zeros((0, 3)), np.zeros(0)
-        for g in np.flatnonzero(model.geom_body == i_b):
-            for p, r in geom_sample_points(
-                model.geom_type[g],
-                model.geom_pos[g],
-                model.geom_quat[g],
-                model.geom_size[g],
-                n_rim=N_RIM_POINTS,
-            ):
-                # a point seen before (np.allclose's test against each earlier one)
-                near = np.abs(pts_a - p) <= 1e-9 + 1e-5 * np.abs(pts_a)
-                if (near.all(axis=1) & (np.abs(rad_a - r) < 1e-12)).any():
-                    continue
-                pts_a, rad_a = np.vstack([pts_a, p]), np.append(rad_a, r)
-        out.append((pts_a, rad_a))
-    return out
+def _raw_points(model: BipedModel):
+    """Every geom's sample points, in geom order: (body (k,) int, points (k, 3) m in the
+    body frame, radii (k,) m)."""
+    bodies, points, radii = [], [], []
+    for g in range(len(model.geom_body)):
+        for p, r in geom_sample_points(
+            model.geom_type[g],
+            model.geom_pos[g],
+            model.geom_quat[g],
+            model.geom_size[g],
+            n_rim=N_RIM_POINTS,
+        ):
+            bodies.append(int(model.geom_body[g]))
+            points.append(p)
+            radii.append(r)
+    return np.array(bodies, int), np.array(points).reshape(-1, 3), np.array(radii)
 
 
-def candidate_mask(model: BipedModel, n_dirs: int = 6000) -> list[np.ndarray]:
-    """Per body, which of its sample points are candidates: those on the convex hull (the
+def candidate_index(model: BipedModel, n_dirs: int = 6000) -> np.ndarray:
+    """Which of ``_raw_points(model)`` are the candidates, body by body: each point once
+    (the first of points that coincide), and only those on the body's convex hull (the
     support in one of ``n_dirs`` sampled directions), or all of them when the model was
     built with ``contact_points="all"``."""
+    body, pts, rad = _raw_points(model)
     hull_only = model.params.get("contact_points", "hull") == "hull"
     dirs = _fibonacci_sphere(n_dirs)
-    masks = []
-    for pts_a, rad_a in _sample_points(model):
-        keep = np.ones(len(pts_a), bool)
-        if hull_only:
-            support = pts_a @ dirs.T + rad_a[:, None]
-            keep = (support >= support.max(0, keepdims=True) - 1e-10).any(1)
-        masks.append(keep)
-    return masks
+    out = []
+    for i_b in range(model.n_bodies):
+        kept: list[int] = []
+        for i in np.flatnonzero(body == i_b):
+            q = pts[kept]  # a point seen before: np.allclose's test against each kept one
+            near = np.abs(q - pts[i]) <= 1e-9 + 1e-5 * np.abs(q)
+            if not (near.all(axis=1) & (np.abs(rad[kept] - rad[i]) < 1e-12)).any():
+                kept.append(int(i))
+        idx = np.array(kept, int)
+        if hull_only and len(idx):
+            support = pts[idx] @ dirs.T + rad[idx, None]
+            idx = idx[(support >= support.max(0, keepdims=True) - 1e-10).any(1)]
+        out.append(idx)
+    return np.concatenate(out) if out else np.zeros(0, int)
 
 
-def contact_candidates(model: BipedModel, mask: list[np.ndarray] | None = None):
-    """Candidate contact points of a model: ``candidate_mask``'s, or those of ``mask`` (a
-    template's ``candidate_mask``: a body of another morphology keeps the points its
-    template keeps, the same candidates in the same order; ValueError if its sample
-    points differ in number).
+def contact_candidates(model: BipedModel, index: np.ndarray | None = None):
+    """Candidate contact points of a model: ``candidate_index``'s, or those of ``index``
+    (a template's ``candidate_index``: a body of another morphology, whose sample points
+    coincide where its template's do, keeps the same candidates in the same order;
+    ValueError if its geoms give another number of sample points).
 
     Returns:
         (cand_body (k,) int32, cand_pos (k, 3) m in the body frame, cand_radius (k,) m).
     """
-    samples = _sample_points(model)
-    if mask is None:
-        mask = candidate_mask(model)
-    bodies, points, radii = [], [], []
-    for i_b, ((pts_a, rad_a), keep) in enumerate(zip(samples, mask, strict=True)):
-        if len(keep) != len(pts_a):
-            raise ValueError(f"body {i_b} has {len(pts_a)} sample points, the mask {len(keep)}")
-        bodies += [i_b] * int(keep.sum())
-        points += list(pts_a[keep])
-        radii += list(rad_a[keep])
-    return np.array(bodies, np.int32), np.array(points).reshape(-1, 3), np.array(radii)
+    body, pts, rad = _raw_points(model)
+    if index is None:
+        index = candidate_index(model)
+    elif len(index) and index.max() >= len(body):
+        raise ValueError(f"{len(body)} sample points, fewer than the template's")
+    return body[index].astype(np.int32), pts[index], rad[index]
 
 
 @ti.func

@@ -58,8 +58,8 @@ def test_a_biped_with_its_own_body_moves_as_a_batch_of_that_body(simple):
 
 
 def test_a_body_of_another_structure_is_refused(simple):
-    flat = build_model("simple", foot_arc_deg=0.0)  # other contact points on the hull
+    other = build_model("complete")  # another tree
     with pytest.raises(ValueError, match="another structure"):
-        simple.set_bodies([flat] * simple.n_envs)
+        simple.set_bodies([other] * simple.n_envs)
     with pytest.raises(ValueError, match="one model and one scale row per biped"):
         simple.set_bodies([simple.model_np])
