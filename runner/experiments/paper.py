@@ -249,7 +249,8 @@ def write_tables(rundir, cfg, results: list[dict]) -> list[dict]:
     rundir.write_csv("tables/points.csv", rows)
     champs = [
         {"point": res["label"],
-         **{k: v for k, v in c.items() if k not in ("hip", "knee", "gait", "robustness")},
+         **{k: v for k, v in c.items() if k not in ("hip", "knee", "gait", "robustness", "body")},
+         **{f"body_{k}": v for k, v in c.get("body", {}).items()},
          **_robust_cells(c.get("robustness")),
          **{f"gait_{k}": v for k, v in c["gait"].items() if k not in ("gait_class", "ended")},
          "hip_period": c["hip"]["period"], "hip_hz": c["hip"]["frequency_hz"],
