@@ -15,6 +15,7 @@ contacts and solver; ``physics.solver.func_step`` is what a larger episode kerne
 import numpy as np
 import taichi as ti
 
+from physics.bodies import bodies_of, load_bodies
 from physics.contacts import candidate_index, contact_candidates
 from physics.dynamics import func_bias_forces, func_mass_matrix
 from physics.ground import MAX_PLANES, Ground
@@ -103,29 +104,6 @@ class ModelFields:
         self.cand_body = _field_from(ti.field(ti.i32, self.n_cand), cb)
         self.cand_pos = _field_from(ti.Vector.field(3, F, self.n_cand), cp)
         self.cand_radius = _field_from(ti.field(F, self.n_cand), cr)
-
-    def bodies_of(self, models, mass_scale) -> dict[str, np.ndarray]:
-        """``body_arrays`` of one model per biped (another morphology of this body: its
-        candidates are the points ``cand_index`` picks), masses times ``mass_scale`` [B,
-        n_bodies]; ValueError for a model of another structure (counts, tree, or fewer
-        sample points). The template's picks are valid for a morphology whose sample
-        points coincide where the template's do: every arched sole (arc > 0)."""
-        m = self.model
-        rows = []
-        for i, model in enumerate(models):
-            same = (model.n_bodies, model.n_joints, model.n_dofs, model.n_base_dofs) == (
-                m.n_bodies,
-                m.n_joints,
-                m.n_dofs,
-                m.n_base_dofs,
-            ) and np.array_equal(model.body_parent, m.body_parent)
-            try:
-                if not same:
-                    raise ValueError("another tree")
-                rows.append(body_arrays(model, mass_scale[i : i + 1], self.cand_index))
-            except ValueError as e:
-                raise ValueError(f"biped {i}: a model of another structure ({e})") from None
-        return {k: np.concatenate([r[k] for r in rows]) for k in BODY_FIELDS}
 
     def structure(self, model: BipedModel) -> tuple:
         """What the compiled kernels take from a model as constants (counts, topology,
@@ -259,7 +237,7 @@ class StateFields:
     Inputs: joint_target_vel rad/s and joint_max_torque N m, [i_e, i_j]; joint_applied
         [i_e, i_j] N m, a torque applied at the hinge besides the motor (a spring actuator;
         zero unless a caller sets it).
-    Body (per biped, the model's after ``kernel_clear``; ``body_arrays`` and
+    Body (per biped, the model's after ``kernel_clear``; ``physics.bodies`` and
         ``BipedSim.set_bodies`` give each biped its own: another morphology of the same
         structure, a mass jitter): body_mass [i_e, i_b] kg, body_com vec3 m, body_inertia
         mat3 kg m^2 (about the com, body frame), body_pos vec3 m (the joint anchor in the
@@ -345,35 +323,6 @@ class StateFields:
         self.row_act = ti.field(ti.i32, (n, mr))
         self.direct_matrix = ti.field(F, (n, nd, nd))
         self.row_kind, self.row_slot = ti.field(ti.i32, (n, mr)), ti.field(ti.i32, (n, mr))
-
-
-BODY_FIELDS = ("body_mass", "body_com", "body_inertia", "body_pos", "cand_pos", "cand_radius")
-
-
-def body_arrays(model: BipedModel, mass_scale=None, index=None) -> dict[str, np.ndarray]:
-    """Rows ``[B, ...]`` of ``StateFields``'s per-biped body fields (``BODY_FIELDS``) for
-    bipeds of the body ``model``: its masses and inertias times ``mass_scale`` [B,
-    n_bodies] (None: one row, the model's own), its coms, joint anchors and contact points
-    (those of ``index``, a ``ModelFields.cand_index``: the template's candidates; None:
-    its own). The rows of several models of one structure concatenate into a batch of
-    morphologies."""
-    scale = np.ones((1, model.n_bodies)) if mass_scale is None else np.asarray(mass_scale, float)
-    _, cand_pos, cand_radius = contact_candidates(model, index)
-    rows = lambda a: np.broadcast_to(a, (len(scale), *np.shape(a)))  # noqa: E731
-    return {
-        "body_mass": model.body_mass[None] * scale,
-        "body_com": rows(model.body_com),
-        "body_inertia": model.body_inertia[None] * scale[:, :, None, None],
-        "body_pos": rows(model.body_pos),
-        "cand_pos": rows(cand_pos),
-        "cand_radius": rows(cand_radius),
-    }
-
-
-def load_bodies(state: StateFields, arrays: dict[str, np.ndarray]) -> None:
-    """Take ``body_arrays``' rows, one per biped slot (``state.n_envs`` of them)."""
-    for name in BODY_FIELDS:
-        _field_from(getattr(state, name), arrays[name])
 
 
 def _pad(a: np.ndarray, n: int) -> np.ndarray:
@@ -573,7 +522,7 @@ class BipedSim:
         scale = np.ones((n, self.model_np.n_bodies)) if mass_scale is None else mass_scale
         if len(models) != n or len(scale) != n:
             raise ValueError(f"set_bodies needs one model and one scale row per biped ({n})")
-        load_bodies(self.state, self.model.bodies_of(models, scale))
+        load_bodies(self.state, bodies_of(self.model, models, scale))
 
     def set_motors(self, target_vel, max_torque=None):
         """Motor commands: target rates (N, n_joints) rad/s, optional bounds (N, n_joints) N m."""

@@ -20,6 +20,7 @@ import numpy as np
 from ctrnn.fields import CTRNNFields
 from physics import api as physics_api
 from physics import settings as solver_settings
+from physics.bodies import bodies_of, body_arrays, load_bodies
 from physics.model import build_model
 from runner.config.schema_sensors import MAX_SENSORS
 from runner.evolution import trials
@@ -266,11 +267,11 @@ class Evaluator:
         self.state.joint_q.from_numpy(pad.joint_q)
         self.state.qvel.from_numpy(pad.qvel)
         if bodies is None:
-            arrays = physics_api.body_arrays(self.model, pad.mass_scale)
+            arrays = body_arrays(self.model, pad.mass_scale)
         else:
             models = [self.body_model(bodies[i]) for i in pad_rows]
-            arrays = self.model_fields.bodies_of(models, pad.mass_scale)
-        physics_api.load_bodies(self.state, arrays)
+            arrays = bodies_of(self.model_fields, models, pad.mass_scale)
+        load_bodies(self.state, arrays)
         bound = float(self.physics_cfg.motor_max_torque)
         self.state.joint_max_torque.from_numpy(bound * pad.motor_scale)
         self.episode.motor_scale.from_numpy(pad.motor_scale)
