@@ -40,7 +40,7 @@ from runner.config.sweep import dirname
 from runner.evolution import champions, frames, genome, sweep
 from runner.evolution.episode import END_NAMES
 from runner.evolution.evolve import Evolution, expand_runs
-from runner.experiments import table2
+from runner.experiments import bodies, table2
 from runner.measure import analysis, gait, robustness, trajectory
 from runner.see import figures, figures_evolution, replay
 from runner.see.recording import node_groups
@@ -356,6 +356,9 @@ def summarise(cfg, rundir, done, progress) -> dict:
     with progress.phase("tables and figures"):
         rows = write_tables(rundir, cfg, results)
         draw(rundir, cfg, results, progress)
+        if bodies.has_bodies(results):  # co-evolved bodies (issue 25)
+            rundir.write_text("tables/bodies.md", bodies.table(results))
+            bodies.figure(rundir, results)
     for r in rows:
         progress.log(summary_line(r["point"] or cfg.experiment.name, r))
     for res in results:

@@ -152,3 +152,24 @@ def test_an_evolved_champion_replays_in_its_body_at_its_recorded_fitness(tmp_pat
     again = ev.evaluate(*_repeat(args, k), draws=draws)
     np.testing.assert_array_equal(again["distance"], result["distance"])
     ev.configure(_cfg())
+
+
+def test_the_bodies_table_compares_the_points():
+    from runner.experiments import bodies
+
+    def champ(walkers, fitness, body=None):
+        return {"robustness": {"walkers": walkers}, "fitness": fitness, "body": body or {}}
+
+    evolved = {k: 0.1 for k in MORPHOLOGY_KEYS}
+    results = [
+        {"label": "literal", "values": {"foot_segment_length": 0.005},
+         "champions": [champ(0, 0.5), champ(1, 0.7), champ(0, 0.6)]},
+        {"label": "coevolved", "values": {"foot_segment_length": 0.005},
+         "champions": [champ(14, 9.0, evolved), champ(12, 8.0, evolved), champ(16, 10.0, evolved)]},
+    ]  # fmt: skip
+    assert bodies.has_bodies(results) and not bodies.has_bodies(results[:1])
+    text = bodies.table(results)
+    assert "| literal | 0, 1, 0 | 0.50, 0.70, 0.60 | 0.005 | fixed |" in text
+    assert "| coevolved | 14, 12, 16 | 9.00, 8.00, 10.00 | 0.100 ± 0.000 |" in text
+    assert "| literal | coevolved | held-out walking | 0 |" in text
+    assert "| literal | coevolved | distance | 0 |" in text
