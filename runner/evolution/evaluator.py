@@ -20,7 +20,7 @@ import numpy as np
 from ctrnn.fields import CTRNNFields
 from physics import api as physics_api
 from physics import settings as solver_settings
-from physics.bodies import bodies_of, body_arrays, load_bodies
+from physics.bodies import BODY_FIELDS, bodies_of, body_arrays, load_bodies
 from physics.model import build_model
 from runner.config.schema_sensors import MAX_SENSORS
 from runner.evolution import trials
@@ -93,7 +93,7 @@ class Evaluator:
         self.model = build_biped(p)
         self.n_neurons = self.model.n_joints
         self.model_fields = physics_api.ModelFields(self.model)
-        self._body_models: dict = {}  # body_model's, by their dimensions
+        self._bodies: dict = {}  # body()'s, by their dimensions
         self.params = physics_api.SimParams(**self._sim_values(p))
         self.state = physics_api.StateFields(self.model_fields, self.capacity, p.max_contacts)
         self.net = CTRNNFields(self.capacity, self.n_neurons)
@@ -143,7 +143,7 @@ class Evaluator:
             self.model_fields.assign(model)
             self.params.set(**self._sim_values(p))
             self.physics_cfg, self.model = p, model
-            self._body_models.clear()
+            self._bodies.clear()
         self.cfg = cfg
         self.settings.set(**EpisodeSettings.values_from_config(cfg, self.model))
 
@@ -269,8 +269,10 @@ class Evaluator:
         if bodies is None:
             arrays = body_arrays(self.model, pad.mass_scale)
         else:
-            models = [self.body_model(bodies[i]) for i in pad_rows]
-            arrays = bodies_of(self.model_fields, models, pad.mass_scale)
+            rows = [self.body(bodies[i])[1] for i in pad_rows]
+            arrays = {k: np.concatenate([r[k] for r in rows]) for k in BODY_FIELDS}
+            arrays["body_mass"] = arrays["body_mass"] * pad.mass_scale
+            arrays["body_inertia"] = arrays["body_inertia"] * pad.mass_scale[:, :, None, None]
         load_bodies(self.state, arrays)
         bound = float(self.physics_cfg.motor_max_torque)
         self.state.joint_max_torque.from_numpy(bound * pad.motor_scale)
@@ -278,17 +280,20 @@ class Evaluator:
         self.episode.push_step.from_numpy(pad.push_step)
         self.episode.push_dv.from_numpy(pad.push_dv)
 
-    def body_model(self, dims: dict):
-        """The configured body with the ``[physics]`` dimensions ``dims`` (kept for the
-        process: a population's elite and its trials share one)."""
+    def body(self, dims: dict) -> tuple:
+        """(model, its body rows at mass scale 1 (``physics.bodies.bodies_of``), its
+        standing pose) of the configured body with the ``[physics]`` dimensions ``dims``,
+        built once per process and kept: a population's elite and every trial share them."""
         key = tuple(sorted(dims.items()))
-        model = self._body_models.get(key)
-        if model is None:
-            if len(self._body_models) > MAX_BODY_MODELS:
-                self._body_models.clear()
+        entry = self._bodies.get(key)
+        if entry is None:
+            if len(self._bodies) > MAX_BODY_MODELS:
+                self._bodies.clear()
             model = build_biped(dataclasses.replace(self.physics_cfg, **dims))
-            self._body_models[key] = model
-        return model
+            rows = bodies_of(self.model_fields, [model], np.ones((1, model.n_bodies)))
+            pose = model.standing_pose(self.physics_cfg.ground_profile.slope_at(0.0))
+            entry = self._bodies[key] = (model, rows, pose)
+        return entry
 
     def _own_bodies(self, draws: trials.Draws, bodies) -> trials.Draws:
         """``draws`` with each biped's initial pose of its own body (the same joint offset)
@@ -298,10 +303,11 @@ class Evaluator:
         dv = np.array(draws.push_dv, dtype=np.float64)
         shared = (self.model.body_mass[None] * draws.mass_scale).sum(axis=1)
         for i, dims in enumerate(bodies):
-            model = self.body_model(dims)
+            model, _, pose = self.body(dims)
             offset = draws.joint_offset[i]
-            poses.append(model.standing_pose(slope, offset if offset.any() else None))
-            dv[i] *= shared[i] / float((model.body_mass * draws.mass_scale[i]).sum())
+            poses.append(model.standing_pose(slope, offset) if offset.any() else pose)
+            if dv[i].any():
+                dv[i] *= shared[i] / float((model.body_mass * draws.mass_scale[i]).sum())
         base_pos, base_quat, joint_q = (np.array([p[k] for p in poses]) for k in range(3))
         return dataclasses.replace(
             draws, base_pos=base_pos, base_quat=base_quat, joint_q=joint_q, push_dv=dv
