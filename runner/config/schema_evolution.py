@@ -199,7 +199,9 @@ class Fitness:
 
     def check(self) -> list[tuple[str, str]]:
         errors = []
-        if len(self.noise_variances) != len(self.noise_generations):
+        if self.noise_generations and not self.noise_variances:
+            errors.append(("noise_generations", "needs noise_variances, one per generation"))
+        elif len(self.noise_variances) != len(self.noise_generations):
             errors.append(
                 (
                     "noise_variances",

@@ -9,6 +9,7 @@ the other runs of its experiment, in-process resume, and resume after SIGKILL of
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -476,7 +477,11 @@ class _FailingEvaluator:
     def configure(self, cfg) -> None:
         pass
 
-    def evaluate(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None, draws=None):
+    def noise(self, variance: float):
+        return contextlib.nullcontext()
+
+    def evaluate(self, weight, tau, bias0, adapt, sensor_weight=None, coef_gain=None, draws=None,
+                 bodies=None):  # fmt: skip
         b = len(weight)
         errno = np.arange(b) % 5
         return {

@@ -194,6 +194,15 @@ CHANGES = {
     "physics.friction": "0.3",  # the default, 1e6, is as good as infinite already
     "physics.max_contacts": "2",  # a capacity: it acts when the contacts overflow it
     "analysis.lunge_distance": "0.05",  # a toy champion that fell is a lunger then
+    "fitness.noise_generations": "[0, 1]",  # refused without noise_variances
+    "fitness.noise_variances": "[0.01]",  # refused without noise_generations
+    "morphology.evolve": '["thigh_length"]',  # warns under mode = "fixed"
+    "morphology.foot_segment_length": "[0.01, 0.1]",
+    "morphology.foot_arc_deg": "[3.0, 9.0]",
+    "morphology.thigh_length": "[0.4, 0.6]",
+    "morphology.shank_length": "[0.4, 0.6]",
+    "morphology.leg_radius": "[0.04, 0.06]",
+    "morphology.leg_spacing": "[0.15, 0.3]",
 }
 
 # Keys that never change what a run computes, by design, and the test that proves it.

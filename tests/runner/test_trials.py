@@ -123,10 +123,11 @@ def test_aggregates():
         ),
         ("robustness.robust_walkers=20", "robustness.robust_walkers: must be at most trials"),
         ("fitness.noise_generations=[0,5,3]", "fitness.noise_generations: must be increasing"),
+        ("fitness.noise_generations=[0,5]", "fitness.noise_generations: needs noise_variances"),
         (
-            "fitness.noise_generations=[0,5]",
+            "fitness.noise_variances=[0.1]",
             "fitness.noise_variances: needs one variance per generation of noise_generations "
-            "(2), got 0",
+            "(0), got 1",
         ),
     ],
 )
