@@ -23,13 +23,25 @@ def body_arrays(model: BipedModel, mass_scale=None, index=None) -> dict[str, np.
     scale = np.ones((1, model.n_bodies)) if mass_scale is None else np.asarray(mass_scale, float)
     _, cand_pos, cand_radius = contact_candidates(model, index)
     rows = lambda a: np.broadcast_to(a, (len(scale), *np.shape(a)))  # noqa: E731
-    return {
-        "body_mass": model.body_mass[None] * scale,
+    own = {
+        "body_mass": model.body_mass[None],
         "body_com": rows(model.body_com),
-        "body_inertia": model.body_inertia[None] * scale[:, :, None, None],
+        "body_inertia": model.body_inertia[None],
         "body_pos": rows(model.body_pos),
         "cand_pos": rows(cand_pos),
         "cand_radius": rows(cand_radius),
+    }
+    return scaled(own, scale)
+
+
+def scaled(arrays: dict[str, np.ndarray], mass_scale) -> dict[str, np.ndarray]:
+    """``arrays`` (body rows, or only their ``body_mass`` and ``body_inertia``) with the
+    masses and inertias times ``mass_scale`` [B, n_bodies] (a trial's mass jitter)."""
+    scale = np.asarray(mass_scale, dtype=np.float64)
+    return {
+        **arrays,
+        "body_mass": arrays["body_mass"] * scale,
+        "body_inertia": arrays["body_inertia"] * scale[:, :, None, None],
     }
 
 
@@ -55,8 +67,10 @@ def bodies_of(model_fields, models, mass_scale) -> dict[str, np.ndarray]:
 
 
 def load_bodies(state, arrays: dict[str, np.ndarray]) -> None:
-    """Take ``body_arrays``' rows into ``state`` (a ``physics.api.StateFields``), one per
-    biped slot (``state.n_envs`` of them)."""
-    for name in BODY_FIELDS:
+    """Take ``body_arrays``' rows (or some of their fields) into ``state`` (a
+    ``physics.api.StateFields``), one per biped slot (``state.n_envs`` of them)."""
+    for name in arrays:
+        if name not in BODY_FIELDS:
+            raise KeyError(f"{name!r} is no body field ({', '.join(BODY_FIELDS)})")
         field = getattr(state, name)
         field.from_numpy(np.ascontiguousarray(arrays[name], dtype=field.to_numpy().dtype))

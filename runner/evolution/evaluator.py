@@ -20,7 +20,7 @@ import numpy as np
 from ctrnn.fields import CTRNNFields
 from physics import api as physics_api
 from physics import settings as solver_settings
-from physics.bodies import BODY_FIELDS, bodies_of, body_arrays, load_bodies
+from physics.bodies import BODY_FIELDS, bodies_of, load_bodies, scaled
 from physics.model import build_model
 from runner.config.schema_sensors import MAX_SENSORS
 from runner.evolution import trials
@@ -266,14 +266,17 @@ class Evaluator:
         self.state.base_quat.from_numpy(pad.base_quat)
         self.state.joint_q.from_numpy(pad.joint_q)
         self.state.qvel.from_numpy(pad.qvel)
-        if bodies is None:
-            arrays = body_arrays(self.model, pad.mass_scale)
-        else:
+        # kernel_clear gave every slot the model's body: load only what differs from it.
+        if bodies is not None:
             rows = [self.body(bodies[i])[1] for i in pad_rows]
-            arrays = {k: np.concatenate([r[k] for r in rows]) for k in BODY_FIELDS}
-            arrays["body_mass"] = arrays["body_mass"] * pad.mass_scale
-            arrays["body_inertia"] = arrays["body_inertia"] * pad.mass_scale[:, :, None, None]
-        load_bodies(self.state, arrays)
+            stacked = {k: np.concatenate([r[k] for r in rows]) for k in BODY_FIELDS}
+            load_bodies(self.state, scaled(stacked, pad.mass_scale))
+        elif np.any(pad.mass_scale != 1.0):
+            own = {
+                "body_mass": self.model.body_mass[None],
+                "body_inertia": self.model.body_inertia[None],
+            }
+            load_bodies(self.state, scaled(own, pad.mass_scale))
         bound = float(self.physics_cfg.motor_max_torque)
         self.state.joint_max_torque.from_numpy(bound * pad.motor_scale)
         self.episode.motor_scale.from_numpy(pad.motor_scale)
