@@ -85,6 +85,8 @@ def transfer_one(path: Path, work: Path) -> dict:
         o = o_full
     model = build_biped(p)
     ground = p.ground_profile
+    if p.ground == "stairs":
+        raise SystemExit(f"{path}: physics.ground = 'stairs' has no MuJoCo model in bench/mjcf.py")
     slope0 = ground.slope_at(0.0)
     transition = p.transition_x if ground.n_planes > 1 else None
 

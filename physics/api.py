@@ -18,7 +18,7 @@ import taichi as ti
 from physics.bodies import bodies_of, load_bodies
 from physics.contacts import candidate_index, contact_candidates
 from physics.dynamics import func_bias_forces, func_mass_matrix
-from physics.ground import MAX_PLANES, Ground
+from physics.ground import MAX_PLANES, Ground, Stairs
 from physics.kinematics import F, func_body_twists, func_forward_kinematics
 from physics.model import BipedModel, quat_to_mat
 from physics.settings import (
@@ -145,11 +145,13 @@ class ModelFields:
 class SimParams:
     """Scalars of a simulation as 0-d fields (read as x[None] in kernels).
 
-    Attributes: dt s; gravity vec3 m/s^2; the ground (``physics.ground.Ground``):
-    n_planes (i32) and per plane k < MAX_PLANES plane_normal[k], plane_tangent1[k] (up
-    its slope) unit vec3 and plane_offset[k] m (the plane n . p = d), plane_tangent2 (+y,
-    shared by every plane); mu (friction coefficient); n_iter (PGS sweeps, i32); beta
-    (Baumgarte factor); slop m; cfm (row regularisation); contact_margin m and
+    Attributes: dt s; gravity vec3 m/s^2; the ground (``physics.ground``'s
+    ``kernel_values``): ground_kind (i32, KIND_PLANES or KIND_STAIRS), n_surfaces (i32,
+    surface slots per point), per plane k < MAX_PLANES plane_normal[k], plane_tangent1[k]
+    (up its slope) unit vec3 and plane_offset[k] m (the plane n . p = d; for stairs the
+    floor), plane_tangent2 (+y, shared by every surface), stairs vec4 (first riser m,
+    step height m, tread depth m, step count); mu (friction coefficient); n_iter (PGS
+    sweeps, i32); beta (Baumgarte factor); slop m; cfm (row regularisation); contact_margin m and
     speculative_contacts (i32 0/1): which candidate points are contact rows
     (physics/contacts.py); speculative_limits (i32 0/1): limit rows before a stop is
     reached (within LIMIT_MARGIN or one step of it) or only beyond it (physics/solver.py);
@@ -159,10 +161,14 @@ class SimParams:
     ``values`` holds the settings last set, by ``SimParams.set``'s argument names.
     """
 
-    def __init__(self, dt, gravity, ground: Ground, friction, n_iter, beta, slop, cfm, **more):
+    def __init__(
+        self, dt, gravity, ground: Ground | Stairs, friction, n_iter, beta, slop, cfm, **more
+    ):
         self.dt = ti.field(F, ())
         self.gravity = ti.Vector.field(3, F, ())
-        self.n_planes = ti.field(ti.i32, ())
+        self.ground_kind = ti.field(ti.i32, ())
+        self.n_surfaces = ti.field(ti.i32, ())
+        self.stairs = ti.Vector.field(4, F, ())
         self.plane_normal = ti.Vector.field(3, F, MAX_PLANES)
         self.plane_tangent1 = ti.Vector.field(3, F, MAX_PLANES)
         self.plane_offset = ti.field(F, MAX_PLANES)
@@ -183,7 +189,7 @@ class SimParams:
         self,
         dt,
         gravity,
-        ground: Ground,
+        ground: Ground | Stairs,
         friction,
         n_iter,
         beta,
@@ -218,13 +224,14 @@ class SimParams:
         self.speculative_limits[None] = int(bool(speculative_limits))
         self.friction_box[None] = int(friction_model == "box")
 
-    def set_ground(self, ground: Ground) -> None:
-        k = ground.n_planes
-        pad = np.zeros((MAX_PLANES - k, 3))
-        self.n_planes[None] = k
-        self.plane_normal.from_numpy(np.concatenate([ground.normals(), pad]))
-        self.plane_tangent1.from_numpy(np.concatenate([ground.tangents(), pad]))
-        self.plane_offset.from_numpy(np.array(list(ground.offsets) + [0.0] * (MAX_PLANES - k)))
+    def set_ground(self, ground: Ground | Stairs) -> None:
+        v = ground.kernel_values()
+        self.ground_kind[None] = v["kind"]
+        self.n_surfaces[None] = v["n_surfaces"]
+        self.stairs[None] = v["stairs"]
+        self.plane_normal.from_numpy(v["normals"])
+        self.plane_tangent1.from_numpy(v["tangents"])
+        self.plane_offset.from_numpy(v["offsets"])
         self.plane_tangent2[None] = (0.0, 1.0, 0.0)
 
 
@@ -243,10 +250,11 @@ class StateFields:
         mat3 kg m^2 (about the com, body frame), body_pos vec3 m (the joint anchor in the
         parent's frame); cand_pos [i_e, i_k] vec3 m (body frame), cand_radius m.
     Outputs: joint_torque [i_e, i_j] N m (motor torque of the last step); n_contacts,
-        contact_cand, contact_pos (m), contact_dist (m, < 0 penetrating), contact_plane
-        (the ground plane it touches) [i_e, i_c].
+        contact_cand, contact_pos (m), contact_dist (m, < 0 penetrating), contact_slot
+        (the point's surface slot it touches: the plane, or a stairs slot),
+        contact_normal unit vec3 (the surface's, into the air) [i_e, i_c].
     Warm start: motor_mode [i_e, i_j] (active set), motor_lambda, limit_lambda [i_e, i_j, 2],
-        cand_lambda [i_e, plane * n_cand + i_cand, 3] (N s, per candidate and ground plane).
+        cand_lambda [i_e, slot * n_cand + i_cand, 3] (N s, per candidate and surface slot).
     Dynamics (per step): mass_matrix [i_e, i_dof, i_dof] (the joint-space mass matrix M,
         kg, kg m, kg m^2); qfrc_bias [i_e, 0, i_dof] (the bias forces C(q, qvel) less the
         applied joint torques, N or N m: MuJoCo's qfrc_bias).
@@ -300,7 +308,8 @@ class StateFields:
         self.contact_pos = v3(n, mc)
         self.contact_dist = ti.field(F, (n, mc))
         self.contact_key = ti.field(F, (n, mc))
-        self.contact_plane = ti.field(ti.i32, (n, mc))
+        self.contact_slot = ti.field(ti.i32, (n, mc))
+        self.contact_normal = v3(n, mc)
         self.row_jac = ti.field(F, (n, mr, nd))
         self.row_w = ti.field(F, (n, mr, nd))
         self.mass_matrix = ti.field(F, (n, nd, nd))
@@ -419,15 +428,15 @@ def kernel_clear(model: ti.template(), state: ti.template()):
 
 
 class BipedSim:
-    """N independent copies of one model on a ground plane, stepped in one launch.
+    """N independent copies of one model on a ground, stepped in one launch.
 
     Args:
         model: a BipedModel (physics.model.build_model).
         n_envs: number of bipeds N.
         dt: s, time step (the paper: 0.01).
         slope_deg: ground slope in degrees, rising along +x (the paper: 0 and 8.6).
-        ground: a ``physics.ground.Ground`` instead of the one plane of ``slope_deg``
-            (a profile along x; the bipeds start on the plane under x = 0).
+        ground: a ``physics.ground.Ground`` (a profile along x) or ``Stairs`` instead of
+            the one plane of ``slope_deg`` (the bipeds start on the surface under x = 0).
         friction: Coulomb coefficient mu; the default FRICTION_MAX means "no slipping".
         gravity: m/s^2 along world z (the paper: -9.81).
         n_iter: PGS sweeps of a step the direct solve does not settle. beta, slop,
@@ -447,7 +456,7 @@ class BipedSim:
         *,
         dt: float = 0.01,
         slope_deg: float = 0.0,
-        ground: Ground | None = None,
+        ground: Ground | Stairs | None = None,
         friction: float = FRICTION_MAX,
         gravity: float = GRAVITY,
         n_iter: int = DEFAULT_ITERATIONS,
@@ -477,8 +486,8 @@ class BipedSim:
         """Change scalars without recompiling (they are fields); then call reset().
         Keywords: ``SimParams.set``'s (dt, gravity, ground, friction, n_iter, beta, slop,
         cfm, contact_margin, speculative_contacts, speculative_limits, friction_model);
-        ``slope_deg`` sets one plane, ``ground`` a ``physics.ground.Ground``; None keeps a
-        value."""
+        ``slope_deg`` sets one plane, ``ground`` a ``physics.ground.Ground`` or ``Stairs``;
+        None keeps a value."""
         if slope_deg is not None:
             changes["ground"] = Ground.plane(slope_deg)
         changes = {k: v for k, v in changes.items() if v is not None}
@@ -488,8 +497,8 @@ class BipedSim:
         self.params.set(**{**self.params.values, **changes})
 
     @property
-    def ground(self) -> Ground:
-        """The ground last set (``physics.ground.Ground``)."""
+    def ground(self) -> Ground | Stairs:
+        """The ground last set (``physics.ground.Ground`` or ``Stairs``)."""
         return self.params.values["ground"]
 
     def reset(self, base_pos=None, base_quat=None, joint_q=None, qvel=None):

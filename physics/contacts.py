@@ -1,4 +1,4 @@
-"""Geom-versus-ground-plane contacts: candidate points (NumPy) and detection (Taichi).
+"""Geom-versus-ground contacts: candidate points (NumPy) and detection (Taichi).
 
 Every geom is reduced to candidate points with a radius (box corners, cylinder end-rim
 points, capsule end-sphere centres, the sphere's centre), and only points on the convex
@@ -20,11 +20,18 @@ separation only forbids closing the gap faster than dist / dt, so a fast foot st
 the surface instead of sinking one step deep into it). ODE's reading is margin 0 and no
 look-ahead: a point is a contact only once it penetrates at the start of a step, so a
 foot swung into the ground sinks for one step and is pushed out by the ERP (issue 23).
+
+Stairs (``physics.ground.Stairs``) give each candidate two surface slots instead of one
+per plane: the tread under it and the riser or edge of the step ahead, each with its own
+normal (an edge's runs from the edge to the point), found by ``func_surface``. A contact
+stores its normal, so the solver's rows follow whichever surface it touches, and its
+warm start is kept per (candidate, slot).
 """
 
 import numpy as np
 import taichi as ti
 
+from physics.ground import KIND_PLANES
 from physics.kinematics import F
 from physics.model import BipedModel, geom_sample_points
 
@@ -99,23 +106,58 @@ def contact_candidates(model: BipedModel, index: np.ndarray | None = None):
 
 
 @ti.func
-def func_contact_id(model: ti.template(), i_k, plane):
-    """The warm-start row of candidate i_k against ground plane ``plane``."""
-    return plane * model.n_cand + i_k
+def func_contact_id(model: ti.template(), i_k, slot):
+    """The warm-start row of candidate i_k against its surface slot ``slot``."""
+    return slot * model.n_cand + i_k
+
+
+@ti.func
+def func_surface(params: ti.template(), p, slot):
+    """(active i32, unit normal into the air, n . p - d m) of world point ``p``'s surface
+    ``slot`` < params.n_surfaces: plane ``slot`` of a profile, or for stairs slot 0 the
+    tread of p's column and slot 1 the step ahead's riser or edge (``physics.ground``);
+    inactive where p has no step ahead."""
+    active = 1
+    normal = ti.Vector([0.0, 0.0, 1.0], F)
+    dist = ti.cast(0.0, F)
+    if params.ground_kind[None] == KIND_PLANES:
+        normal = params.plane_normal[slot]
+        dist = normal.dot(p) - params.plane_offset[slot]
+    else:
+        first, rise, run, count = params.stairs[None]
+        x, z = p[0], p[2]
+        j = ti.min(ti.max(ti.floor((x - first) / run), -1.0), count - 1.0)
+        if j >= 0.0 and z < (j + 1.0) * rise and x - (first + j * run) < (j + 1.0) * rise - z:
+            j -= 1.0  # sunk behind a riser, nearer it than the tread: pushed back out
+        if slot == 0:
+            dist = z - (j + 1.0) * rise
+        elif j + 1.0 < count:
+            ax, hz = first + (j + 1.0) * run, (j + 2.0) * rise
+            if z >= hz:  # above the next tread: its edge, a ridge touched as a line
+                dx, dz = x - ax, z - hz
+                dist = ti.sqrt(dx * dx + dz * dz)
+                normal = ti.Vector([-ti.sqrt(0.5), 0.0, ti.sqrt(0.5)], F)
+                if dist > 1e-12:
+                    normal = ti.Vector([dx / dist, 0.0, dz / dist], F)
+            else:
+                dist = ax - x
+                normal = ti.Vector([-1.0, 0.0, 0.0], F)
+        else:
+            active = 0
+    return active, normal, dist
 
 
 @ti.func
 def func_ground_separation(params: ti.template(), p):
-    """(separation m, plane index) of world point ``p`` from the ground: the smallest
-    ``n_k . p - d_k`` and the k that attains it (the first on a tie)."""
-    sep = params.plane_normal[0].dot(p) - params.plane_offset[0]
-    plane = 0
-    for k in range(1, params.n_planes[None]):
-        d = params.plane_normal[k].dot(p) - params.plane_offset[k]
-        if d < sep:
+    """(separation m, unit normal) of world point ``p`` from the ground: the smallest
+    distance of its active surfaces (the first on a tie) and that surface's normal."""
+    _, normal, sep = func_surface(params, p, 0)
+    for k in range(1, params.n_surfaces[None]):
+        active, n_k, d = func_surface(params, p, k)
+        if active != 0 and d < sep:
             sep = d
-            plane = k
-    return sep, plane
+            normal = n_k
+    return sep, normal
 
 
 @ti.func
@@ -125,10 +167,10 @@ def func_contacts(model: ti.template(), state: ti.template(), params: ti.templat
     Needs body frames and twists (func_forward_kinematics, func_body_twists). Writes
     state.n_contacts[i_e], and for i_c < n_contacts: contact_cand (candidate index),
     contact_pos (world point on the body surface, m), contact_dist (separation, m,
-    negative when penetrating), contact_plane (the ground plane touched). Zeroes the
-    warm-start impulses of inactive (candidate, plane) pairs. When more than max_contacts are active
-    the ones with the largest min(dist, dist_next) are dropped; losing a penetrating one
-    sets state.errno[i_e] = ERR_CONTACT_OVERFLOW.
+    negative when penetrating), contact_slot (the surface slot touched) and
+    contact_normal. Zeroes the warm-start impulses of inactive (candidate, slot) pairs.
+    When more than max_contacts are active the ones with the largest min(dist, dist_next)
+    are dropped; losing a penetrating one sets state.errno[i_e] = ERR_CONTACT_OVERFLOW.
     """
     dt = params.dt[None]
     gravity = params.gravity[None]
@@ -140,46 +182,47 @@ def func_contacts(model: ti.template(), state: ti.template(), params: ti.templat
         rot = state.xrot[i_e, i_b]
         p = state.xpos[i_e, i_b] + rot @ state.cand_pos[i_e, i_k]
         radius = state.cand_radius[i_e, i_k]
-        for plane in range(params.n_planes[None]):
-            normal = params.plane_normal[plane]
-            dist = normal.dot(p) - params.plane_offset[plane] - radius
+        for slot in range(params.n_surfaces[None]):
+            active, normal, to_surface = func_surface(params, p, slot)
+            dist = to_surface - radius
             p_surf = p - radius * normal
             vel = state.twist_v[i_e, i_b] + state.twist_w[i_e, i_b].cross(p_surf)
             dist_next = dist + dt * normal.dot(vel) + dt * dt * normal.dot(gravity)
             key = dist
             if speculative:
                 key = ti.min(dist, dist_next)
-            i_w = func_contact_id(model, i_k, plane)
-            if key < margin:
-                slot = -1
+            i_w = func_contact_id(model, i_k, slot)
+            if active != 0 and key < margin:
+                at = -1
                 if n_c < state.max_contacts:
-                    slot = n_c
+                    at = n_c
                     n_c += 1
                 else:
                     # Full: evict the contact least likely to touch, if this one is likelier.
                     worst = ti.cast(-1e30, F)
-                    w_slot = 0
+                    w_at = 0
                     for i_c in range(state.max_contacts):
                         if state.contact_key[i_e, i_c] > worst:
                             worst = state.contact_key[i_e, i_c]
-                            w_slot = i_c
+                            w_at = i_c
                     if worst > key:
-                        slot = w_slot
-                        if state.contact_dist[i_e, slot] < 0.0:
+                        at = w_at
+                        if state.contact_dist[i_e, at] < 0.0:
                             state.errno[i_e] = ERR_CONTACT_OVERFLOW  # a penetrating one is lost
                         evicted = func_contact_id(
-                            model, state.contact_cand[i_e, slot], state.contact_plane[i_e, slot]
+                            model, state.contact_cand[i_e, at], state.contact_slot[i_e, at]
                         )
                         for k in ti.static(range(3)):
                             state.cand_lambda[i_e, evicted, k] = 0.0
                     elif dist < 0.0:
                         state.errno[i_e] = ERR_CONTACT_OVERFLOW
-                if slot >= 0:
-                    state.contact_cand[i_e, slot] = i_k
-                    state.contact_pos[i_e, slot] = p_surf
-                    state.contact_dist[i_e, slot] = dist
-                    state.contact_key[i_e, slot] = key
-                    state.contact_plane[i_e, slot] = plane
+                if at >= 0:
+                    state.contact_cand[i_e, at] = i_k
+                    state.contact_pos[i_e, at] = p_surf
+                    state.contact_dist[i_e, at] = dist
+                    state.contact_key[i_e, at] = key
+                    state.contact_slot[i_e, at] = slot
+                    state.contact_normal[i_e, at] = normal
             else:
                 for k in ti.static(range(3)):
                     state.cand_lambda[i_e, i_w, k] = 0.0

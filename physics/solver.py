@@ -16,9 +16,9 @@ motors (ODE's velocity motor: a target rate, |torque| <= max_torque):
 2. Rows on the free DoFs (func_build_rows), in this order: the saturated motors (J = e_j,
    b = target rate, |lambda| <= max_torque dt); the limits of the joints not held
    (unilateral, speculative within LIMIT_MARGIN); the contacts: a normal row
-   (lambda >= 0) along the normal of the ground plane it touches, then two friction rows
-   along that plane's tangents (up its slope, +y), |lambda_t| <= mu lambda_n (a
-   friction pyramid).
+   (lambda >= 0) along the normal of the ground surface it touches, then two friction
+   rows along that surface's tangents (n x y: up a slope, and +y), |lambda_t| <= mu
+   lambda_n (a friction pyramid).
 3. The rows are solved directly (physics/direct.py, func_direct_solve) when every motor
    holds, so that the free DoFs are the base's alone: the rows active last step are
    taken as softened equalities, one SPD system with active-set rounds; its answer
@@ -290,10 +290,9 @@ def func_build_rows(model: ti.template(), state: ti.template(), params: ti.templ
         i_k = state.contact_cand[i_e, i_c]
         i_b = model.cand_body[i_k]
         p = state.contact_pos[i_e, i_c]
-        plane = state.contact_plane[i_e, i_c]
-        normal = params.plane_normal[plane]
-        tangent1 = params.plane_tangent1[plane]
-        i_w = func_contact_id(model, i_k, plane)
+        normal = state.contact_normal[i_e, i_c]
+        tangent1 = ti.Vector([normal[2], 0.0, -normal[0]], F)  # along the surface, +x-ward
+        i_w = func_contact_id(model, i_k, state.contact_slot[i_e, i_c])
         r_normal = r
         func_point_row(model, state, i_e, r, i_b, p, normal)
         state.row_b[i_e, r] = func_soft_target(state.contact_dist[i_e, i_c], dt, beta, slop)

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from physics import settings as _solver
-from physics.ground import Ground
+from physics.ground import Ground, Stairs
 from physics.model import BUILD_DEFAULTS as _M
 from runner.config.kinds import EVOLUTION_KINDS
 from runner.config.loader import meta
@@ -80,6 +80,15 @@ _TRANSITION_X = (
 )
 
 
+_STAIRS = (
+    NoEffect("no ground of the run is stairs", _OWN_GROUND,
+             (("physics.ground", lambda g: g != "stairs"),)),
+    NoEffect("no ground of the study is stairs", ("feedback",),
+             (("physics.ground", lambda g: g != "stairs"),)),
+    _OWN_GROUNDS,
+)  # fmt: skip
+
+
 @dataclass(frozen=True)
 class Physics:
     """The body and the world (Sect. 5, Table 1); passed to ``physics.model.build_model``."""
@@ -95,14 +104,24 @@ class Physics:
             unit="deg",
             ge=0,
             lt=45,
-            no_effect=[_OWN_GROUNDS],
+            no_effect=[
+                _OWN_GROUNDS,
+                inert_with(
+                    "physics.ground",
+                    "stairs",
+                    kinds=_OWN_GROUND,
+                    why="the stairs' treads are level",
+                ),
+            ],  # fmt: skip
         ),
     )
-    ground: Literal["plane", "transition"] = field(
+    ground: Literal["plane", "transition", "stairs"] = field(
         default="plane",
         metadata=meta(
             doc="plane: one plane of slope_deg under everything; transition: flat ground up to "
-            "transition_x, then slope_deg uphill (the bipeds start on the flat part)",
+            "transition_x, then slope_deg uphill (the bipeds start on the flat part); "
+            "stairs: flat ground up to stairs_first, then stairs_count steps of stairs_rise "
+            "and stairs_run (physics/ground.py)",
             no_effect=[_OWN_GROUNDS],
         ),
     )
@@ -116,6 +135,32 @@ class Physics:
             no_effect=_TRANSITION_X,
         ),
     )
+    stairs_first: float = field(
+        default=1.0,
+        metadata=meta(
+            doc="ground = stairs: x of the first riser (the biped starts at x = 0; the "
+            "longest sole, 0.96 m, reaches 0.5 m ahead of it)",
+            unit="m",
+            ge=0.6,
+            le=100,
+            no_effect=_STAIRS,
+        ),
+    )
+    stairs_rise: float = field(
+        default=0.04,
+        metadata=meta(doc="ground = stairs: each step's height", unit="m", gt=0, le=0.5,
+                      no_effect=_STAIRS),
+    )  # fmt: skip
+    stairs_run: float = field(
+        default=0.5,
+        metadata=meta(doc="ground = stairs: each tread's depth (the top one runs on)",
+                      unit="m", ge=0.05, le=10, no_effect=_STAIRS),
+    )  # fmt: skip
+    stairs_count: int = field(
+        default=16,
+        metadata=meta(doc="ground = stairs: the number of steps", ge=1, le=10000,
+                      no_effect=_STAIRS),
+    )  # fmt: skip
     mass_scale: float = field(
         default=_M["mass_scale"],
         metadata=meta(doc="factor on every mass and inertia (massX2, massX5)", gt=0),
@@ -286,8 +331,10 @@ class Physics:
         return self.body.n_joints
 
     @property
-    def ground_profile(self) -> Ground:
-        """The ground as ``physics.ground.Ground``."""
+    def ground_profile(self) -> Ground | Stairs:
+        """The ground as ``physics.ground.Ground`` or ``Stairs``."""
         if self.ground == "transition":
             return Ground.transition(self.slope_deg, self.transition_x)
+        if self.ground == "stairs":
+            return Stairs(self.stairs_first, self.stairs_rise, self.stairs_run, self.stairs_count)
         return Ground.plane(self.slope_deg)

@@ -331,8 +331,7 @@ def func_sensors(
     spin = ti.Vector.zero(ti.f64, 3)
     for k in ti.static(range(model.n_base_dofs)):
         spin += state.dof_a[i_e, k] * state.qvel[i_e, k]
-    _, plane = func_ground_separation(params, com)
-    normal = params.plane_normal[plane]
+    _, normal = func_ground_separation(params, com)
     slope = ti.atan2(-normal[0], normal[2])
     # By name, laid out in SENSORS' order (which the sensor weights and scales follow): a
     # name of SENSORS that is not read here fails to compile.
@@ -408,7 +407,7 @@ def kernel_episode(
             func_forward_kinematics(model, state, i_e)
             com0 = func_com(model, state, i_e)
             h_point = func_height_point(state, i_e, com0, height_ref)
-            episode.height0[i_e], _ = func_ground_separation(params, h_point)
+            episode.height0[i_e], _normal0 = func_ground_separation(params, h_point)
             episode.forward0[i_e] = com0.dot(forward)
             episode.distance[i_e] = 0.0
             for k in range(MAX_KNOTS):
@@ -458,7 +457,7 @@ def kernel_episode(
                 func_forward_kinematics(model, state, i_e)
                 com = func_com(model, state, i_e)
                 h_point = func_height_point(state, i_e, com, height_ref)
-                h, _ = func_ground_separation(params, h_point)
+                h, _normal = func_ground_separation(params, h_point)
                 if h < settings.height_lo[None] * h0:
                     ended = END_LOW
                 elif h > settings.height_hi[None] * h0:

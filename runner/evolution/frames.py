@@ -15,6 +15,7 @@ import numpy as np
 import taichi as ti
 
 from ctrnn.api import sigmoid
+from physics.ground import Stairs
 from runner.evolution.champions import Champion, episode_args
 from runner.evolution.episode import END_NAMES, END_TIME
 from runner.measure import gait
@@ -146,7 +147,8 @@ def batch_frames(cfg, args, evaluator, draws=None) -> list[BipedTrajectory]:
 
 def gait_of(cfg, champ: Champion, evaluator, ended: int | None = None, traj=None) -> dict:
     """The champion's gait (``runner.measure.gait.measure``) and its class, from its replayed
-    frames (``traj``, or re-simulated)."""
+    frames (``traj``, or re-simulated); on stairs also ``steps_climbed``, the risers both
+    ankles have passed at the episode's end (``physics.ground.Stairs.steps_under``)."""
     if traj is None:
         traj = frames(cfg, champ, evaluator)
     if ended is None:
@@ -160,6 +162,11 @@ def gait_of(cfg, champ: Champion, evaluator, ended: int | None = None, traj=None
         in_band_whole=ended == END_TIME,
     )
     out["ended"] = END_NAMES[ended]
+    ground = cfg.physics.ground_profile
+    if isinstance(ground, Stairs):
+        names = list(evaluator.model.body_name)
+        ankles = traj.body_pos[-1, [names.index("left_foot"), names.index("right_foot")], 0]
+        out["steps_climbed"] = int(ground.steps_under(ankles.min()))
     out["gait_class"] = gait.classify(
         out,
         walker_distance=a.walker_distance,

@@ -33,6 +33,11 @@ def _body_value(c: dict, res: dict, key: str) -> float:
     return float(res["values"].get(key, np.nan))
 
 
+def _climbed(c: dict) -> float:
+    """Steps climbed by the champion's replay (stairs only; ``frames.gait_of``)."""
+    return float(c.get("gait", {}).get("steps_climbed", np.nan))
+
+
 def has_bodies(results: list[dict]) -> bool:
     return any(c.get("body") for res in results for c in res["champions"])
 
@@ -43,7 +48,14 @@ def _fmt(x: float, digits: int = 3) -> str:
 
 def table(results: list[dict]) -> str:
     """``tables/bodies.md``: per point the champions' held-out walking, distance and
-    dimensions; Mann-Whitney U between every two points on both measures."""
+    dimensions (and on stairs the steps climbed); Mann-Whitney U between every two points
+    on each measure."""
+    stairs = any(np.isfinite(_climbed(c)) for res in results for c in res["champions"])
+    measures = [("held-out walking", _walking), ("distance", lambda c: c["fitness"])]
+    climbed_head = ""
+    if stairs:
+        measures.append(("steps climbed", _climbed))
+        climbed_head = "steps climbed per champion | "
     lines = [
         "# Champions' bodies per sweep point",
         "",
@@ -51,13 +63,16 @@ def table(results: list[dict]) -> str:
         "(the [robustness] test); distance: the champion's fitness in its evolution. "
         "Evolved dimensions: mean ± sd over the point's champions (fixed: the point's "
         f"value). Sole: {N_SOLE_ARCS} arcs of foot_segment_length (Table 1 as printed: "
-        f"{LITERAL_SOLE:g} m; the walkable profile: {WALKABLE_SOLE:g} m).",
+        f"{LITERAL_SOLE:g} m; the walkable profile: {WALKABLE_SOLE:g} m)."
+        + (" Steps climbed: the risers both ankles had passed at the end of the "
+           "champion's replay." if stairs else ""),
         "",
         "| point | held-out walking per champion | distance (m) per champion | "
+        + climbed_head
         + " | ".join(MORPHOLOGY_KEYS)
         + " | sole (m) |",
-        "|---|---|---|" + "---|" * (len(MORPHOLOGY_KEYS) + 1),
-    ]
+        "|---|---|---|" + "---|" * (len(MORPHOLOGY_KEYS) + 1 + int(stairs)),
+    ]  # fmt: skip
     for res in results:
         cs = res["champions"]
         cells = []
@@ -72,6 +87,7 @@ def table(results: list[dict]) -> str:
         lines.append(
             f"| {res['label'] or '-'} | {', '.join(_fmt(_walking(c), 0) for c in cs)} | "
             f"{', '.join(_fmt(c['fitness'], 2) for c in cs)} | "
+            + (f"{', '.join(_fmt(_climbed(c), 0) for c in cs)} | " if stairs else "")
             + " | ".join(cells)
             + f" | {', '.join(_fmt(s, 2) for s in sole)} |"
         )
@@ -83,7 +99,7 @@ def table(results: list[dict]) -> str:
         "|---|---|---|---|---|---|",
     ]
     for a, b in itertools.combinations(results, 2):
-        for name, f in (("held-out walking", _walking), ("distance", lambda c: c["fitness"])):
+        for name, f in measures:
             x, y = [f(c) for c in a["champions"]], [f(c) for c in b["champions"]]
             if len(x) < 2 or len(y) < 2 or np.isnan(x + y).any():
                 continue

@@ -38,7 +38,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from physics.ground import Ground
+from physics.ground import Ground, Stairs
 from physics.model import quat_to_mat
 from runner.measure.trajectory import BipedTrajectory
 from runner.rundir import RunDir
@@ -173,7 +173,11 @@ def log_ground(
 ) -> None:
     """The ground (``physics.ground.Ground``, or the slope in degrees of one plane through
     the origin rising along +x) as thin static slabs, one per plane over the x where it is
-    the surface, with grid lines every 0.5 m of x."""
+    the surface, with grid lines every 0.5 m of x; ``Stairs`` as their floor and one solid
+    block per step."""
+    if isinstance(ground, Stairs):
+        _log_stairs(rec, ground, x_range, half_width, path)
+        return
     if not isinstance(ground, Ground):
         ground = Ground.plane(ground)
     lo, hi = x_range
@@ -213,6 +217,29 @@ def log_ground(
     rec.log(
         f"{path}/grid",
         rr.LineStrips3D(strips, colors=[(90, 110, 80)], radii=0.003),
+        static=True,
+    )
+
+
+def _log_stairs(rec, stairs: Stairs, x_range, half_width: float, path: str) -> None:
+    """The floor up to the first riser and each step as a block from the floor to its
+    tread, the top one out to the end of ``x_range``."""
+    lo, hi = x_range
+    hi = max(hi, float(stairs.riser_x(0)) + stairs.run)
+    thick = 0.01
+    centers = [[0.5 * (lo + stairs.first), 0.0, -0.5 * thick]]
+    halves = [[0.5 * (stairs.first - lo), half_width, 0.5 * thick]]
+    for i in range(stairs.count):
+        a = float(stairs.riser_x(i))
+        if a >= hi:
+            break
+        b = hi if i == stairs.count - 1 else min(a + stairs.run, hi)
+        z = float(stairs.tread_z(i))
+        centers.append([0.5 * (a + b), 0.0, 0.5 * z])
+        halves.append([0.5 * (b - a), half_width, 0.5 * z])
+    rec.log(
+        path,
+        rr.Boxes3D(half_sizes=halves, centers=centers, colors=[_GROUND], fill_mode="solid"),
         static=True,
     )
 
