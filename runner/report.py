@@ -23,6 +23,8 @@ from pathlib import Path
 
 from runner import saved
 from runner.claims import CLAIMS, NOT_RUN, Finding, Run, findings_of, load_run
+from runner.config.loader import ConfigError, read_toml
+from runner.experiments import bodies
 from runner.rundir import MANIFEST, RESULTS
 
 DEFAULT_OUT = Path("docs/reproduction.md")
@@ -139,9 +141,54 @@ def build(
         "## Claims",
         *sections,
     ]
+    lines += beyond(runs)
     if notes.strip():
         lines += ["", notes.strip()]
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _ground(run: Run) -> str:
+    """The run's ``physics.ground`` as its saved config.toml gives it ("plane" if unsaid)."""
+    try:
+        physics = read_toml(run.path / "config.toml")[0].get("physics", {})
+    except (ConfigError, OSError):
+        return "unknown"
+    return str(physics.get("ground", "plane"))
+
+
+def beyond(runs: list[Run]) -> list[str]:
+    """"Beyond the paper: co-evolution" (issue 25): for each run given whose champions
+    carry evolved bodies, its ground and its per-arm table of held-out walking, distance,
+    steps climbed (stairs) and evolved dimensions with the Mann-Whitney tests between the
+    arms (``runner.experiments.bodies.table``, from its results.json); none: no section."""
+    co = [r for r in runs if r.kind == "paper_evolution"
+          and bodies.has_bodies(r.results.get("points", []))]  # fmt: skip
+    if not co:
+        return []
+    out = [
+        "",
+        "## Beyond the paper: co-evolution",
+        "",
+        "The paper's Sect. 8 names its next step: co-evolve the morphology (leg and foot "
+        "dimensions) with the adaptive networks, for difficult surfaces such as stairs. "
+        "Each run below compares controller-only arms on fixed bodies with an arm whose "
+        "body is evolved too ([morphology]), every arm under the same profile. The "
+        "answer and its reading: `docs/interpretation.md`, \"Beyond the paper: "
+        "co-evolution\".",
+    ]
+    for r in sorted(co, key=lambda r: str(r.path)):
+        table = bodies.table(r.results["points"]).split("\n", 1)[1].strip()
+        out += [
+            "",
+            f"### `{r.path}` (ground: {_ground(r)})",
+            "",
+            f"Made by `{r.command}`"
+            + (f" (variant: {', '.join(r.setup_changes)})" if r.setup_changes else "")
+            + f", commit {r.commit}.",
+            "",
+            table,
+        ]
+    return out
 
 
 def _title(f: Finding) -> str:

@@ -16,7 +16,6 @@ import numpy as np
 
 from runner.config.schema_morphology import MORPHOLOGY_KEYS, N_SOLE_ARCS
 from runner.measure.stats import mann_whitney_u
-from runner.see.plotting import plt, save
 
 LITERAL_SOLE, WALKABLE_SOLE = 6 * 0.005, 6 * 0.1  # m: Table 1 as printed; the walkable profile
 
@@ -39,7 +38,7 @@ def _climbed(c: dict) -> float:
 
 
 def has_bodies(results: list[dict]) -> bool:
-    return any(c.get("body") for res in results for c in res["champions"])
+    return any(c.get("body") for res in results for c in res.get("champions", []))
 
 
 def _fmt(x: float, digits: int = 3) -> str:
@@ -112,6 +111,8 @@ def table(results: list[dict]) -> str:
 def figure(rundir, results: list[dict], name: str = "bodies") -> None:
     """Every evolved champion's sole length and leg length (thigh + shank), coloured by
     its held-out walking, against the literal and walkable soles."""
+    from runner.see.plotting import plt, save  # matplotlib: only where a figure is drawn
+
     fig, ax = plt.subplots(figsize=(5.6, 3.8))
     for res in results:
         cs = [c for c in res["champions"] if c.get("body")]

@@ -2,8 +2,8 @@
 
 The surfaces NumPy gives (``Stairs.surfaces``) are checked against the geometry by hand;
 in the solver a box rests on a tread as on the plane (1 mm, 5 s), a box slid into a
-riser stops at it, a biped dropped onto an edge or pitched against a riser keeps the
-impact bound and raises no error, and stairs whose first riser lies beyond everything
+riser stops at it, bipeds dropped across a riser while pitching forward keep a fall's
+penetration bound and raise no error, and stairs whose first riser lies beyond everything
 reached are the flat ground, bit for bit.
 """
 
@@ -11,10 +11,8 @@ import numpy as np
 import pytest
 
 from physics.ground import Ground, Stairs
+from tests.physics.test_physics_ground import _TOL_CREEP, _TOL_IMPACT_PEN, _TOL_REST_PEN, _settle
 
-_TOL_REST_PEN = 1e-3  # m, as tests/physics/test_physics_validation.py
-_TOL_CREEP = 1e-4  # m over 5 s
-_TOL_IMPACT_PEN = 1e-2  # m
 # A biped tumbling off a tread lands a shank on the floor from 15 cm and more: measured
 # 12 mm into the floor (a plane contact; the same on flat ground from that height).
 _TOL_FALL_PEN = 2e-2  # m
@@ -50,20 +48,6 @@ def test_stairs_need_positive_dimensions():
     for bad in ((0.0, 0.1, 0.4, 3), (1.0, -0.1, 0.4, 3), (1.0, 0.1, 0.0, 3), (1.0, 0.1, 0.4, 0)):
         with pytest.raises(ValueError, match="stairs need"):
             Stairs(*bad)
-
-
-def _settle(sim, base_pos, base_quat=None, qvel=None, steps=500):
-    """(deepest penetration after a 0.5 s settle, creep over the next ``steps`` steps,
-    errno), joints held."""
-    sim.reset(base_pos=base_pos, base_quat=base_quat, qvel=qvel)
-    sim.set_motors(np.zeros((sim.n_envs, max(sim.model_np.n_joints, 1))))
-    sim.step(50)
-    p0 = sim.body_pos()
-    pen = 0.0
-    for _ in range(steps // 10):
-        sim.step(10)
-        pen = max(pen, sim.penetration().max())
-    return pen, np.abs(sim.body_pos() - p0).max(), sim.errno()
 
 
 def test_box_at_rest_on_a_tread(box):

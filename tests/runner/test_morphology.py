@@ -173,3 +173,41 @@ def test_the_bodies_table_compares_the_points():
     assert "| coevolved | 14, 12, 16 | 9.00, 8.00, 10.00 | 0.100 ± 0.000 |" in text
     assert "| literal | coevolved | held-out walking | 0 |" in text
     assert "| literal | coevolved | distance | 0 |" in text
+
+
+def test_the_report_has_a_co_evolution_section_for_runs_with_evolved_bodies(tmp_path):
+    """``cpg report`` adds "Beyond the paper: co-evolution" for a run whose champions
+    carry evolved bodies, with its ground and its arms' table (steps climbed on stairs),
+    and no such section without one."""
+    import json
+
+    from runner import report
+    from runner.claims import load_run
+
+    def champ(walkers, fitness, climbed, body=None):
+        return {"robustness": {"walkers": walkers}, "fitness": fitness, "body": body or {},
+                "gait": {"steps_climbed": climbed}}  # fmt: skip
+
+    evolved = {k: 0.1 for k in MORPHOLOGY_KEYS}
+    points = [
+        {"label": "walkable", "values": {"foot_segment_length": 0.1},
+         "champions": [champ(0, 1.2, 0), champ(2, 1.6, 1)]},
+        {"label": "coevolved", "values": {"foot_segment_length": 0.005},
+         "champions": [champ(9, 4.0, 5, evolved), champ(16, 6.0, 9, evolved)]},
+    ]  # fmt: skip
+    run = tmp_path / "coevo"
+    run.mkdir()
+    (run / "config.toml").write_text(
+        '[experiment]\nkind = "paper_evolution"\n[physics]\nground = "stairs"\n'
+    )
+    (run / "results.json").write_text(json.dumps({"claim": "", "points": points, "rows": []}))
+    text = report.build([load_run(run)])
+    section = text.split("## Beyond the paper: co-evolution", 1)[1]
+    assert f"### `{run}` (ground: stairs)" in section
+    assert "| coevolved | 9, 16 | 4.00, 6.00 | 5, 9 | 0.100 ± 0.000 |" in section
+    assert "| walkable | coevolved | steps climbed | 0 |" in section
+    for p in points:
+        for c in p["champions"]:
+            c["body"] = {}
+    (run / "results.json").write_text(json.dumps({"claim": "", "points": points, "rows": []}))
+    assert "Beyond the paper" not in report.build([load_run(run)])
