@@ -157,7 +157,7 @@ def _ground(run: Run) -> str:
 
 
 def beyond(runs: list[Run]) -> list[str]:
-    """"Beyond the paper: co-evolution" (issue 25): for each run given whose champions
+    """ "Beyond the paper: co-evolution" (issue 25): for each run given whose champions
     carry evolved bodies, its ground and its per-arm table of held-out walking, distance,
     steps climbed (stairs) and evolved dimensions with the Mann-Whitney tests between the
     arms (``runner.experiments.bodies.table``, from its results.json); none: no section."""
@@ -173,8 +173,8 @@ def beyond(runs: list[Run]) -> list[str]:
         "dimensions) with the adaptive networks, for difficult surfaces such as stairs. "
         "Each run below compares controller-only arms on fixed bodies with an arm whose "
         "body is evolved too ([morphology]), every arm under the same profile. The "
-        "answer and its reading: `docs/interpretation.md`, \"Beyond the paper: "
-        "co-evolution\".",
+        'answer and its reading: `docs/interpretation.md`, "Beyond the paper: '
+        'co-evolution".',
     ]
     for r in sorted(co, key=lambda r: str(r.path)):
         table = bodies.table(r.results["points"]).split("\n", 1)[1].strip()
