@@ -157,10 +157,11 @@ def _ground(run: Run) -> str:
 
 
 def beyond(runs: list[Run]) -> list[str]:
-    """ "Beyond the paper: co-evolution" (issue 25): for each run given whose champions
-    carry evolved bodies, its ground and its per-arm table of held-out walking, distance,
-    steps climbed (stairs) and evolved dimensions with the Mann-Whitney tests between the
-    arms (``runner.experiments.bodies.table``, from its results.json); none: no section."""
+    """The section "Beyond the paper: co-evolution" (issue 25): for each run given whose
+    champions carry evolved bodies, its ground and its per-arm table of held-out walking,
+    distance, steps climbed (stairs) and evolved dimensions with the Mann-Whitney tests
+    between the arms (``runner.experiments.bodies.table``, from its results.json); none:
+    no section."""
     co = [r for r in runs if r.kind == "paper_evolution"
           and bodies.has_bodies(r.results.get("points", []))]  # fmt: skip
     if not co:
