@@ -111,8 +111,14 @@ class Ground:
 
     def kernel_values(self) -> dict:
         """What ``physics.api.SimParams`` loads for the kernels (module docstring)."""
-        return _kernel_values(KIND_PLANES, self.n_planes, self.normals(), self.tangents(),
-                              self.offsets)  # fmt: skip
+        k = self.n_planes
+        pad = np.zeros((MAX_PLANES - k, 3))
+        return dict(
+            kind=KIND_PLANES, n_surfaces=k, normals=np.concatenate([self.normals(), pad]),
+            tangents=np.concatenate([self.tangents(), pad]),
+            offsets=np.array(list(self.offsets) + [0.0] * (MAX_PLANES - k)),
+            stairs=(0.0, 0.0, 1.0, 0.0),
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -200,13 +206,3 @@ class Stairs:
         out.update(kind=KIND_STAIRS, n_surfaces=2, stairs=(self.first, self.rise, self.run,
                                                             float(self.count)))  # fmt: skip
         return out
-
-
-def _kernel_values(kind, n_planes, normals, tangents, offsets) -> dict:
-    pad = np.zeros((MAX_PLANES - n_planes, 3))
-    return dict(
-        kind=kind, n_surfaces=n_planes, normals=np.concatenate([normals, pad]),
-        tangents=np.concatenate([tangents, pad]),
-        offsets=np.array(list(offsets) + [0.0] * (MAX_PLANES - n_planes)),
-        stairs=(0.0, 0.0, 1.0, 0.0),
-    )  # fmt: skip
