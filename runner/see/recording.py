@@ -223,9 +223,10 @@ def log_ground(
 
 def _log_stairs(rec, stairs: Stairs, x_range, half_width: float, path: str) -> None:
     """The floor up to the first riser and each step as a block from the floor to its
-    tread, the top one out to the end of ``x_range``."""
+    tread (the whole flight, up to 200 steps, whatever ``x_range``), the top one a tread
+    deeper or out to the end of ``x_range``."""
     lo, hi = x_range
-    hi = max(hi, float(stairs.riser_x(0)) + stairs.run)
+    hi = max(hi, float(stairs.riser_x(min(stairs.count, 200))))
     thick = 0.01
     centers = [[0.5 * (lo + stairs.first), 0.0, -0.5 * thick]]
     halves = [[0.5 * (stairs.first - lo), half_width, 0.5 * thick]]

@@ -300,3 +300,22 @@ def test_a_sweep_is_recorded_per_point(tmp_path):
     rd.write_csv("generations.csv", rows)
     ents = read_rrd(recorders.record_run(rd.path))
     assert {"/fitness/mass_scale_1/summary", "/fitness/mass_scale_2/summary"} <= set(ents)
+
+
+def test_stairs_are_drawn_as_their_floor_and_one_block_per_step(simple, tmp_path):
+    """Stairs (physics.ground.Stairs) in a replay: the floor up to the first riser, then a
+    block per step from the floor to its tread, the top one to the end of the range."""
+    from physics.ground import Stairs
+
+    stairs = Stairs(first=1.0, rise=0.05, run=0.5, count=3)
+    traj = synthetic_walk(simple, n_steps=20)
+    path = tmp_path / "stairs.rrd"
+    recording.write_replay(path, simple, traj, ground=stairs)
+    row = read_rrd(path)["/world/ground"][0]
+    centers, halves = row["Boxes3D:centers"], row["Boxes3D:half_sizes"]
+    assert len(centers) == 1 + stairs.count
+    for i in range(stairs.count):
+        top = centers[1 + i][2] + halves[1 + i][2]
+        low_x = centers[1 + i][0] - halves[1 + i][0]
+        assert top == pytest.approx(stairs.tread_z(i)) and low_x == pytest.approx(stairs.riser_x(i))
+    assert centers[0][2] + halves[0][2] == pytest.approx(0.0)
