@@ -11,8 +11,8 @@ targets, one kernel launch per episode). Three arms, each in a fresh process:
   every biped read the one model's body fields), exported with ``git archive``;
 - ``one``: this tree, every biped the model's body (what a fixed-body run does);
 - ``own``: this tree, each biped its own body: N morphologies drawn uniformly in the
-  co-evolution study's ranges (experiments/coevolution.toml), given by
-  ``BipedSim.set_bodies`` (its cost is reported apart, ``set_bodies_s``).
+  co-evolution study's ranges (experiments/coevolution.toml), each standing in its own
+  pose, given by ``BipedSim.set_bodies`` (its cost is reported apart, ``set_bodies_s``).
 
 The arms alternate over ``--reps`` rounds and each keeps its best, since the machine is
 shared; the 1-minute load average is printed with each row. Results go to stdout as
@@ -56,14 +56,17 @@ def worker(args) -> dict:
     for n in args.sizes:
         sim = BipedSim(model, n, dt=DT)
         work = Workload(model, n, seed=0)
-        bodies, set_s = None, 0.0
+        bodies, pose, set_s = None, {}, 0.0
         if args.arm == "own":
             rng = np.random.Generator(np.random.PCG64(1))
             draws = [{k: rng.uniform(*r) for k, r in RANGES.items()} for _ in range(n)]
             bodies = [build_model("simple", **d) for d in draws]
+            stand = [b.standing_pose() for b in bodies]  # each on its own legs and soles
+            names = ("base_pos", "base_quat", "joint_q")
+            pose = {k: np.stack(x) for k, x in zip(names, zip(*stand, strict=True), strict=True)}
 
-        def episode(bodies=bodies, sim=sim, work=work):
-            sim.reset()
+        def episode(bodies=bodies, pose=pose, sim=sim, work=work):
+            sim.reset(**pose)
             t0 = time.perf_counter()
             if bodies is not None:
                 sim.set_bodies(bodies)
