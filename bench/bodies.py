@@ -15,8 +15,11 @@ targets, one kernel launch per episode). Three arms, each in a fresh process:
   pose, given by ``BipedSim.set_bodies`` (its cost is reported apart, ``set_bodies_s``).
 
 The arms alternate over ``--reps`` rounds and each keeps its best, since the machine is
-shared; the 1-minute load average is printed with each row. Results go to stdout as
-Markdown and to ``--json`` when given.
+shared; the 1-minute load average is printed with each row. ``one / shared`` is the cost
+of the per-biped reads (the same bodies, the same motion). ``own`` is another motion:
+other bodies under the same targets fall and touch otherwise, so its rate is the
+workload's, not the reads' (the mean active contacts per biped and step say how much).
+Results go to stdout as Markdown and to ``--json`` when given.
 """
 
 import argparse
@@ -77,12 +80,20 @@ def worker(args) -> dict:
             return t1 - t0, time.perf_counter() - t1
 
         episode()  # compile outside the timing
+        sim.reset(**pose)  # an untimed pass in chunks: the mean active contacts per step
+        if bodies is not None:
+            sim.set_bodies(bodies)
+        contacts = []
+        for t0 in range(0, args.steps, 20):
+            kernel(sim.model, sim.state, sim.params, work.freq, work.phase, work.amp, t0, 20)
+            contacts.append(sim.state.n_contacts.to_numpy().mean())
         best = np.inf
         for _ in range(args.reps):
             set_s, run_s = episode()
             best = min(best, run_s)
         rows.append(dict(arm=args.arm, n_envs=n, threads=args.threads, steps=args.steps,
                          steps_per_s=n * args.steps / best, set_bodies_s=set_s,
+                         contacts_mean=float(np.mean(contacts)),
                          errors=int((sim.errno() != 0).sum()),
                          loadavg_1min=os.getloadavg()[0]))  # fmt: skip
     return {"rows": rows}
@@ -106,8 +117,9 @@ def _run(arm: str, root: Path, args) -> list[dict]:
 def report(best: dict, rev: str) -> str:
     lines = [
         f"| N | threads | shared ({rev}) steps/s | one body | own bodies | one / shared | "
-        "own / shared | own / one | set_bodies (s) | load (1 min) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "own / shared | own / one | set_bodies (s) | contacts per biped (shared / one / own) "
+        "| load (1 min) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for n in sorted({k[1] for k in best}):
         s, o, w = (best.get((a, n)) for a in ("shared", "one", "own"))
@@ -118,7 +130,8 @@ def report(best: dict, rev: str) -> str:
             f"{w['steps_per_s']:,.0f} | {o['steps_per_s'] / s['steps_per_s']:.2f} | "
             f"{w['steps_per_s'] / s['steps_per_s']:.2f} | "
             f"{w['steps_per_s'] / o['steps_per_s']:.2f} | {w['set_bodies_s']:.3f} | "
-            f"{max(r['loadavg_1min'] for r in (s, o, w)):.1f} |"
+            + " / ".join(f"{r['contacts_mean']:.1f}" for r in (s, o, w))
+            + f" | {max(r['loadavg_1min'] for r in (s, o, w)):.1f} |"
         )
     return "\n".join(lines)
 
