@@ -71,6 +71,9 @@ def transfer_one(path: Path, work: Path) -> dict:
     if why:
         row["skipped"] = f"closed loop or not replayable open loop: {why}"
         return row
+    if cfg.physics.ground == "stairs":
+        row["skipped"] = "physics.ground = stairs: bench/mjcf.py has no stairs"
+        return row
     p, fit = cfg.physics, cfg.fitness
     n_steps = int(round(fit.episode / p.dt))
     arrays, gait = cpg_replay(path, work / path.stem)
@@ -85,8 +88,6 @@ def transfer_one(path: Path, work: Path) -> dict:
         o = o_full
     model = build_biped(p)
     ground = p.ground_profile
-    if p.ground == "stairs":
-        raise SystemExit(f"{path}: physics.ground = 'stairs' has no MuJoCo model in bench/mjcf.py")
     slope0 = ground.slope_at(0.0)
     transition = p.transition_x if ground.n_planes > 1 else None
 
