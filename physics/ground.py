@@ -152,10 +152,16 @@ class Stairs:
         """z (m) of step i's tread (i = -1: the floor)."""
         return (np.asarray(i) + 1.0) * self.rise
 
+    def step_at(self, x) -> np.ndarray:
+        """(...,) int: the step whose x range holds x (m) (-1: the floor before them)."""
+        return np.clip(
+            np.floor((np.asarray(x) - self.first) / self.run), -1, self.count - 1
+        ).astype(int)
+
     def column(self, points: np.ndarray) -> np.ndarray:
         """(...,) int: the step whose tread is slot 0 of each point (-1: the floor)."""
         x, z = points[..., 0], points[..., 2]
-        j = np.clip(np.floor((x - self.first) / self.run), -1, self.count - 1).astype(int)
+        j = self.step_at(x)
         behind = (j >= 0) & (z < self.tread_z(j)) & (x - self.riser_x(j) < self.tread_z(j) - z)
         return j - behind
 
@@ -189,8 +195,7 @@ class Stairs:
 
     def height(self, x: float) -> float:
         """Ground height z (m) at x: the tread (or floor) there."""
-        j = int(np.clip(np.floor((x - self.first) / self.run), -1, self.count - 1))
-        return float(self.tread_z(j))
+        return float(self.tread_z(self.step_at(x)))
 
     def slope_at(self, x: float) -> float:
         """Degrees: 0, the treads' (and the floor's) slope."""
@@ -198,7 +203,7 @@ class Stairs:
 
     def steps_under(self, x) -> np.ndarray:
         """How many steps lie behind x (m): the number of risers passed (0 .. count)."""
-        return np.clip(np.floor((np.asarray(x) - self.first) / self.run) + 1, 0, self.count)
+        return self.step_at(x) + 1
 
     def kernel_values(self) -> dict:
         """What ``physics.api.SimParams`` loads for the kernels (module docstring)."""

@@ -164,9 +164,8 @@ def gait_of(cfg, champ: Champion, evaluator, ended: int | None = None, traj=None
     out["ended"] = END_NAMES[ended]
     ground = cfg.physics.ground_profile
     if isinstance(ground, Stairs):
-        names = list(evaluator.model.body_name)
-        ankles = traj.body_pos[-1, [names.index("left_foot"), names.index("right_foot")], 0]
-        out["steps_climbed"] = int(ground.steps_under(ankles.min()))
+        ankles_x = gait.foot_forward(traj, evaluator.model, np.array([1.0, 0.0, 0.0]))[-1]
+        out["steps_climbed"] = int(ground.steps_under(ankles_x.min()))
     out["gait_class"] = gait.classify(
         out,
         walker_distance=a.walker_distance,

@@ -11,7 +11,13 @@ import numpy as np
 import pytest
 
 from physics.ground import Ground, Stairs
-from tests.physics.test_physics_ground import _TOL_CREEP, _TOL_IMPACT_PEN, _TOL_REST_PEN, _settle
+from tests.physics.test_physics_ground import (
+    _TOL_CREEP,
+    _TOL_IMPACT_PEN,
+    _TOL_REST_PEN,
+    _settle,
+    _trajectory,
+)
 
 # A biped tumbling off a tread lands a shank on the floor from 15 cm and more: measured
 # 12 mm into the floor (a plane contact; the same on flat ground from that height).
@@ -103,19 +109,7 @@ def test_bipeds_falling_onto_the_stairs_give_no_error(simple):
 
 def test_stairs_far_ahead_are_the_flat_ground(simple):
     """Before the first riser is near, the floor is the plane z = 0 in every digit."""
-
-    def trajectory(ground):
-        simple.configure(ground=ground)
-        simple.reset()
-        t = np.arange(simple.n_envs)[:, None] + np.arange(simple.model_np.n_joints)[None, :]
-        out = []
-        for k in range(15):
-            simple.set_motors(3.0 * np.sin(0.3 * k + t))
-            simple.step(10)
-            out.append(simple.qvel().copy())
-        return np.array(out)
-
-    flat = trajectory(Ground.plane(0.0))
-    far = trajectory(Stairs(first=50.0, rise=0.1, run=0.4, count=3))
+    flat = _trajectory(simple, Ground.plane(0.0), steps=150)
+    far = _trajectory(simple, Stairs(first=50.0, rise=0.1, run=0.4, count=3), steps=150)
     simple.configure(slope_deg=0.0)
     assert np.array_equal(flat, far)
