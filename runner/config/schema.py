@@ -19,7 +19,7 @@ from pathlib import Path
 from ctrnn.settings import ADAPTATION_RULES
 from ctrnn.settings import Settings as _CTRNNSettings
 from runner.config import loader as _config
-from runner.config import no_effect
+from runner.config import no_effect, seeds
 from runner.config import sweep as config_sweep
 from runner.config.kinds import EPISODE_KINDS, EVOLUTION_KINDS, EXPERIMENTS, SWEEP_KINDS, TABLES
 from runner.config.loader import meta
@@ -335,6 +335,8 @@ class Config:
         if self.experiment.kind == "feedback":
             for key, message in self.feedback.controller_errors(self.sensors):
                 errors.append((f"feedback.{key}", message))
+        if self.experiment.kind in EVOLUTION_KINDS:
+            errors += [(f"evolution.{k}", m) for k, m in seeds.seed_errors(self)]
         if self.experiment.kind in EVOLUTION_KINDS and self.ctrnn.n_neurons != (
             self.physics.n_joints
         ):
@@ -369,7 +371,7 @@ hold and that never acted on a body a config can name today: dropped from writte
 configs (``drop_retired``), unknown keys in any other file."""
 
 
-CHAMPION_TABLE = "champion"  # a champion file's table of the network (runner.evolution.champions)
+CHAMPION_TABLE = seeds.CHAMPION_TABLE  # a champion file's table of the network
 
 
 def drop_retired(raw: dict) -> None:

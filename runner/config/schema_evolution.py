@@ -60,6 +60,15 @@ class Evolution:
     bounds: Literal["clip", "reflect"] = field(
         default="reflect", metadata=meta(doc="how mutated genes are kept in [-1, 1]")
     )
+    seed_champions: tuple[str, ...] = field(
+        default=(),
+        metadata=meta(
+            doc="champion files (cpg champion) whose networks start every run's generation 0 "
+            "(incremental evolution): the population cycles through them, each first copy "
+            "as it is, the others mutated; empty: uniform random genes (Sect. 6). A path is "
+            "read from the working directory, else from the project root"
+        ),
+    )
     batch_bipeds: int = field(
         default=2400,
         metadata=meta(

@@ -110,6 +110,14 @@ class Morphology:
     def n_genes(self) -> int:
         return len(self.genes)
 
+    def encode(self, values) -> np.ndarray:
+        """The body genes [n_genes] of dimensions ``values`` (``genes`` order):
+        ``decode``'s inverse, to rounding."""
+        lo = np.array([getattr(self, k)[0] for k in self.genes])
+        hi = np.array([getattr(self, k)[1] for k in self.genes])
+        genes = (np.asarray(values, dtype=np.float64) - lo) / (0.5 * (hi - lo)) - 1.0
+        return np.clip(genes, -1.0, 1.0)
+
     def decode(self, genes: np.ndarray) -> np.ndarray:
         """[B, n_genes] body dimensions (``genes`` order) from genes [B, n_genes] in [-1, 1]."""
         genes = np.asarray(genes, dtype=np.float64).reshape(len(genes), self.n_genes())

@@ -186,6 +186,15 @@ class Sensors:
                 out[SENSORS.index(name)] = self.scales[j]
         return out
 
+    def encode(self, weight: np.ndarray | None, gain: float, n_neurons: int) -> np.ndarray:
+        """The sensor genes [n_genes] of one network's sensor weights [n, MAX_SENSORS]
+        (None: none) and coef gain: ``decode``'s inverse on the wired pairs, to rounding."""
+        genes = [0.0 if weight is None else weight[i, s] / self.weight_range
+                 for i, s in self.wiring(n_neurons)]  # fmt: skip
+        if self.evolve_coef_gain:
+            genes.append(gain / self.coef_gain_range)
+        return np.clip(np.array(genes, dtype=np.float64), -1.0, 1.0)
+
     def decode(self, genes: np.ndarray, n_neurons: int) -> tuple[np.ndarray, np.ndarray]:
         """(sensor_weight [B, n, MAX_SENSORS], coef_gain [B]) from the sensor genes
         [B, n_genes] in [-1, 1] (the tail of a genome)."""

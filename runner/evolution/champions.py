@@ -21,6 +21,7 @@ import numpy as np
 
 from runner import saved
 from runner.config import loader as _config
+from runner.config import seeds
 from runner.config.schema import CHAMPION_TABLE, dump_config, load_config
 from runner.config.schema_sensors import MAX_SENSORS
 from runner.evolution import genome
@@ -213,33 +214,6 @@ def champion_toml(cfg, champ: Champion, gait: dict | None = None, header: str = 
     return "\n".join(lines) + "\n"
 
 
-def _decode(path: Path, table) -> Champion:
-    """The ``[champion]`` table of the file ``path`` as a ``Champion``."""
-    if not isinstance(table, dict):
-        raise _config.ConfigError([f"{path}: {CHAMPION_TABLE}: missing (not a champion file)"])
-    try:
-        return Champion(
-            key=str(table["key"]),
-            strategy=str(table["strategy"]),
-            replicate=int(table["replicate"]),
-            seed=int(table["seed"]),
-            fitness=float(table["fitness"]),
-            weight=np.asarray(table["weight"], dtype=np.float64),
-            tau=np.asarray(table["tau"], dtype=np.float64),
-            bias0=np.asarray(table["bias0"], dtype=np.float64),
-            sensor_weight=(
-                np.asarray(table["sensor_weight"], dtype=np.float64)
-                if "sensor_weight" in table
-                else None
-            ),
-            coef_gain=float(table.get("coef_gain", 0.0)),
-        )
-    except KeyError as e:
-        raise _config.ConfigError([f"{path}: {CHAMPION_TABLE}.{e.args[0]}: missing"]) from None
-    except (TypeError, ValueError) as e:
-        raise _config.ConfigError([f"{path}: {CHAMPION_TABLE}: {e}"]) from None
-
-
 def load_champion_file(path: str | Path, sets=()) -> tuple:
     """(config, Champion, committed gait or {}) of a champion file (``champion_toml``), its
     config loaded as any experiment file is (``load_config``, with the ``--set``
@@ -247,7 +221,7 @@ def load_champion_file(path: str | Path, sets=()) -> tuple:
     path = Path(path)
     raw, _ = _config.read_toml(path)
     table = raw.get(CHAMPION_TABLE)
-    champ = _decode(path, table)
+    champ = Champion(**seeds.network_of(path, table))
     cfg = load_config(path, list(sets), champion=True)
     n = cfg.ctrnn.n_neurons
     if champ.weight.shape != (n, n) or champ.tau.shape != (n,) or champ.bias0.shape != (n,):

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import ctrnn
+from runner.config import seeds as config_seeds
 from runner.config.schema import dump_config, same_config, steps
 from runner.config.schema_execution import without_execution
 from runner.evolution import ga, genome, trials
@@ -177,6 +178,25 @@ def oscillating(cfg, strategy: str, weight, tau, bias0) -> np.ndarray:
     return (res.summary.abs_diff_sum > cfg.census.activity_threshold).any(axis=-1)
 
 
+def seed_genomes(cfg, strategy: str, nets: list[dict]) -> np.ndarray | None:
+    """The genomes [k, genome_length] of the seed champions ``nets``
+    (``runner.config.seeds.seeds``) for ``strategy``'s runs: network, sensor and body
+    genes; None without seeds (generation 0 is then uniform random)."""
+    if not nets:
+        return None
+    c, morph, spec = cfg.ctrnn, cfg.morphology, genome.get_strategy(strategy)
+    rows = []
+    for net in nets:
+        body = [net["physics"].get(k, getattr(cfg.physics, k)) for k in morph.genes]
+        core = genome.encode(
+            spec, net["weight"], net["tau"], net["bias0"], c.weight_range, c.bias_range,
+            c.tau_range,
+        )  # fmt: skip
+        sensors = cfg.sensors.encode(net["sensor_weight"], net["coef_gain"], c.n_neurons)
+        rows.append(np.concatenate([core, sensors, morph.encode(body)]))
+    return np.array(rows)
+
+
 class Evolution:
     """All runs of an experiment (or some of them), advanced generation by generation.
 
@@ -221,7 +241,10 @@ class Evolution:
         self.champions = [
             np.full((g, self.ga_params[r.strategy].n_genes), np.nan) for r in self.runs
         ]
-        self.states = [ga.init(self.ga_params[r.strategy], r.seed) for r in self.runs]
+        nets = config_seeds.seeds(cfg)
+        seeded = {s: seed_genomes(cfg, s, nets) for s in evo.strategies}
+        self.states = [ga.init(self.ga_params[r.strategy], r.seed, seeded[r.strategy])
+                       for r in self.runs]  # fmt: skip
         self.generation = 0
         self.saved_generation = 0
         self.generation_s: list[dict] = []  # timings of this process's generations

@@ -93,10 +93,18 @@ def _generator(rng_state: dict) -> np.random.Generator:
     return np.random.Generator(bit_gen)
 
 
-def init(params: GAParams, seed: int) -> GAState:
-    """Generation 0: genes uniform in [-1, 1] from the run's own generator."""
+def init(params: GAParams, seed: int, seeds: np.ndarray | None = None) -> GAState:
+    """Generation 0: genes uniform in [-1, 1] from the run's own generator; with ``seeds``
+    [k, n_genes] (incremental evolution), the population cycles through them instead, the
+    first k as they are and every later copy mutated (``mutate``). The uniform draw is
+    made either way, so a seeded run's GA stream continues as an unseeded one's would."""
     gen = np.random.default_rng([STREAM_GA, int(seed)])
     genomes = gen.uniform(-1.0, 1.0, (params.population, params.n_genes))
+    if seeds is not None and len(seeds):
+        seeds = np.asarray(seeds, dtype=np.float64).reshape(-1, params.n_genes)
+        k = len(seeds)
+        copies = seeds[np.arange(params.population - k) % k]
+        genomes = np.concatenate([seeds, mutate(copies, params, gen)])[: params.population]
     return GAState(genomes, 0, gen.bit_generator.state)
 
 

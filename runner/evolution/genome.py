@@ -75,6 +75,12 @@ def _scale(genes: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return lo + (np.asarray(genes, dtype=np.float64) + 1.0) * (0.5 * (hi - lo))
 
 
+def _unscale(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """The genes that ``_scale`` maps onto ``values`` (kept in [-1, 1] against rounding)."""
+    genes = (np.asarray(values, dtype=np.float64) - lo) / (0.5 * (hi - lo)) - 1.0
+    return np.clip(genes, -1.0, 1.0)
+
+
 def adaptive_initial_bias(
     genomes: np.ndarray, run_seed: int, n_neurons: int, bias_range: float
 ) -> np.ndarray:
@@ -134,3 +140,25 @@ def decode(
     else:
         bias = adaptive_initial_bias(genomes, run_seed, n, bias_range)
     return weight, tau, bias
+
+
+def encode(
+    strategy: Strategy,
+    weight: np.ndarray,
+    tau: np.ndarray,
+    bias: np.ndarray,
+    weight_range: float,
+    bias_range: float,
+    tau_range: tuple[float, float],
+) -> np.ndarray:
+    """The strategy's genes [strategy.n_genes(n)] of one network (weight [n, n], tau [n],
+    bias [n]): ``decode``'s inverse, to rounding. The biases are genes of ``random`` only;
+    the other strategies derive theirs (Eq. 2, or the run's adaptive draw)."""
+    n = len(tau)
+    parts = [_unscale(np.ravel(weight), -weight_range, weight_range)]
+    if strategy.bias == "encoded":
+        parts.append(_unscale(bias, -bias_range, bias_range))
+    parts.append(_unscale(tau, tau_range[0], tau_range[1]))
+    genes = np.concatenate(parts)
+    assert len(genes) == strategy.n_genes(n)
+    return genes
