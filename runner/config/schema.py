@@ -335,7 +335,8 @@ class Config:
         if self.experiment.kind == "feedback":
             for key, message in self.feedback.controller_errors(self.sensors):
                 errors.append((f"feedback.{key}", message))
-        if self.experiment.kind in EVOLUTION_KINDS:
+        if self.experiment.kind in EVOLUTION_KINDS and not self.experiment.resolved:
+            # a record (a run's config.toml, a champion file) replays without its seeds
             errors += [(f"evolution.{k}", m) for k, m in seeds.seed_errors(self)]
         if self.experiment.kind in EVOLUTION_KINDS and self.ctrnn.n_neurons != (
             self.physics.n_joints

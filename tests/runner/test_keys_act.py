@@ -183,6 +183,7 @@ CHANGES = {
     "feedback.train": '"transition"',
     "modulation.champions": f'["{CHAMPIONS / "fig7_slope_walker.toml"}"]',
     "modulation.constants": "[0.3, 0.4]",
+    "evolution.seed_champions": f'["{CHAMPIONS / "fig6_flat_walker.toml"}"]',
     "modulation.settle_tolerance": "0.01",
     "modulation.schedules": '[{name = "up", coef = {times = [0.0, 1.0], values = [0.3, 0.4]}}]',
     "fitness.target_speed": "0.5",
