@@ -10,8 +10,6 @@ recorded fitness) and that a bad seed is one line, exit 2, nothing written.
 from __future__ import annotations
 
 import dataclasses
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +22,7 @@ from runner.evolution import champions, ga, genome
 from runner.evolution.evolve import Evolution
 from runner.progress import Progress
 from runner.rundir import RunDir
+from tests.runner.config_files import refused_run
 from tests.runner.toy import evolve, toy
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -113,15 +112,8 @@ def test_a_seeded_run_starts_from_the_champion_itself(champion_file, tmp_path):
     ],
 )
 def test_a_bad_seed_is_one_line_exit_2_and_nothing_written(tmp_path, seed, message):
-    out = tmp_path / "run"
-    argv = ["run", str(ROOT / "experiments/walker_quick.toml"), "--set",
-            f'evolution.seed_champions=["{seed}"]', "--out", str(out)]  # fmt: skip
-    r = subprocess.run([sys.executable, "-m", "runner", *argv], capture_output=True, text=True,
-                       cwd=ROOT)  # fmt: skip
-    assert r.returncode == 2, r.stderr
-    errors = [line for line in r.stderr.splitlines() if not line.startswith("[Taichi]")]
-    assert len(errors) == 1 and message in errors[0], r.stderr
-    assert not out.exists()
+    errors = refused_run(tmp_path / "run", [f'evolution.seed_champions=["{seed}"]'])
+    assert len(errors) == 1 and message in errors[0], errors
 
 
 def test_a_seed_outside_the_runs_gene_range_is_refused(tmp_path):

@@ -10,8 +10,6 @@ perturbed) is the deterministic episode bit for bit, and a resumed run is the sa
 from __future__ import annotations
 
 import dataclasses
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +21,7 @@ from runner.evolution import champions, trials
 from runner.evolution.evolve import Evolution
 from runner.progress import Progress
 from runner.rundir import RunDir
+from tests.runner.config_files import refused_run
 from tests.runner.toy import toy
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -132,15 +131,8 @@ def test_aggregates():
     ],
 )
 def test_bad_values_are_one_line_exit_2_and_nothing_written(tmp_path, sets, message):
-    out = tmp_path / "run"
-    argv = ["run", str(ROOT / "experiments/walker_quick.toml"), "--set", "fitness.episode=2",
-            "--set", sets, "--out", str(out)]  # fmt: skip
-    r = subprocess.run([sys.executable, "-m", "runner", *argv], capture_output=True, text=True,
-                       cwd=ROOT)  # fmt: skip
-    assert r.returncode == 2, r.stderr
-    errors = [line for line in r.stderr.splitlines() if not line.startswith("[Taichi]")]
-    assert len(errors) == 1 and message in errors[0], r.stderr
-    assert not out.exists()
+    errors = refused_run(tmp_path / "run", ["fitness.episode=2", sets])
+    assert len(errors) == 1 and message in errors[0], errors
 
 
 def test_the_noise_curriculum_ramps_between_its_knots():
