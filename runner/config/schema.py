@@ -335,9 +335,12 @@ class Config:
         if self.experiment.kind == "feedback":
             for key, message in self.feedback.controller_errors(self.sensors):
                 errors.append((f"feedback.{key}", message))
+        # the files a config names, checked in experiment files only: a record (a run's
+        # config.toml, a champion file) replays without its seeds and study inputs
         if self.experiment.kind in EVOLUTION_KINDS and not self.experiment.resolved:
-            # a record (a run's config.toml, a champion file) replays without its seeds
             errors += [(f"evolution.{k}", m) for k, m in seeds.seed_errors(self)]
+        if self.experiment.kind == "modulation" and not self.experiment.resolved:
+            errors += [(f"modulation.{k}", m) for k, m in self.modulation.missing_champions()]
         if self.experiment.kind in EVOLUTION_KINDS and self.ctrnn.n_neurons != (
             self.physics.n_joints
         ):

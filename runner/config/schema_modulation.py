@@ -136,7 +136,7 @@ class Modulation:
             "experiments/champions/fig6_flat_walker.toml",
             "experiments/champions/fig7_slope_walker.toml",
             "experiments/champions/table2_center_crossing_walker.toml",
-            "experiments/champions/modulation_ramp_walker.toml",
+            "experiments/champions/modulation_ramp_lunger.toml",
             "experiments/champions/modulation_step_lunger.toml",
         ),
         metadata=meta(
@@ -186,13 +186,16 @@ class Modulation:
         metadata=meta(doc="the schedule whose first change gets the time-strip figure"),
     )
 
+    def missing_champions(self) -> list[tuple[str, str]]:
+        """(key, message) per champion file that does not exist (checked for an experiment
+        file of the modulation kind: a record replays without the files its tables name)."""
+        missing = [(i, p) for i, p in enumerate(self.champions) if not resolve_path(p).is_file()]
+        return [(f"champions[{i}]", f"no such file {path!r}") for i, path in missing]
+
     def check(self) -> list[tuple[str, str]]:
         errors = []
         if not self.champions:
             errors.append(("champions", "must not be empty"))
-        for i, path in enumerate(self.champions):
-            if not resolve_path(path).is_file():
-                errors.append((f"champions[{i}]", f"no such file {path!r}"))
         names = [s.name for s in self.schedules]
         for i, name in enumerate(names):
             if name in names[:i]:

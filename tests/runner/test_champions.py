@@ -12,9 +12,9 @@ gait classed by ``runner.measure.gait``). The fast-math replays run in a subproc
 started with the session (``tests/warm.py``: Taichi compiles the kernel again with it).
 The simple-biped champions share one compiled kernel; the complete biped's is another,
 larger compile, so its check is marked ``slow``. The champions kept as the inputs of a
-study that are no robust walkers (``*_lunger``; ``fragile = true`` in the [champion]
-table: walkers at one rounding only, evolved under the deterministic evaluation) are not
-tested here: their gait under one rounding is no property of theirs (issue 21).
+study that are no walkers say so by name (``*_lunger``, ``*_climber``) and are not tested
+here; among them the modulation study's ramp controller, a walker of the deterministic
+evaluation under fast math only, for which no robust replacement evolved (issue 21).
 """
 
 from __future__ import annotations
@@ -27,7 +27,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runner.config.loader import tomllib
 from runner.evolution import champions
 from runner.evolution.episode import END_LOW, END_TIME
 from runner.measure import robustness
@@ -44,13 +43,7 @@ def _complete(path: Path) -> bool:
     return 'biped = "complete"' in path.read_text()
 
 
-def _fragile(path: Path) -> bool:
-    """``fragile = true`` in the file's [champion] table: a walker of the deterministic
-    evaluation, kept as a study's input and not held to the floor."""
-    return bool(tomllib.loads(path.read_text())["champion"].get("fragile", False))
-
-
-WALKERS = [p for p in CHAMPIONS if p.stem.endswith("_walker") and not _fragile(p)]
+WALKERS = [p for p in CHAMPIONS if p.stem.endswith("_walker")]
 SIMPLE_WALKERS = [p for p in WALKERS if not _complete(p)]
 
 
@@ -98,8 +91,14 @@ def test_committed_walker_is_robust_under_fast_math(path):
     )
 
 
+def test_every_committed_champion_says_what_it_is():
+    """A file is a walker (held to the floor here) or, by its name, a study input that is
+    none: a lunger or a climber."""
+    others = [p.name for p in CHAMPIONS if not p.stem.endswith(("_walker", "_lunger", "_climber"))]
+    assert not others
+
+
 def test_there_are_walker_champions_for_flat_slope_and_complete():
-    assert not any(_fragile(p) for p in CHAMPIONS if p.stem.startswith(("fig6", "fig7")))
     kinds = set()
     for p in WALKERS:
         physics = champions.load_champion_file(p)[0].physics
