@@ -56,18 +56,17 @@ def network_of(path: Path, table) -> dict:
         raise ConfigError([f"{path}: {CHAMPION_TABLE}: {e}"]) from None
 
 
+def _read(path: Path) -> dict:
+    """One seed file's network (``network_of``) with its ``[physics]`` table as ``physics``."""
+    raw, _ = read_toml(path)
+    return {**network_of(path, raw.get(CHAMPION_TABLE)), "physics": dict(raw.get("physics", {}))}
+
+
 def seeds(cfg) -> list[dict]:
-    """The seed champions' networks (``network_of``), in ``evolution.seed_champions``
-    order, each with ``path`` and ``physics`` (its file's ``[physics]`` table) added."""
+    """The seed champions' networks (``_read``), in ``evolution.seed_champions`` order."""
     from runner.config.schema_modulation import resolve_path
 
-    out = []
-    for name in cfg.evolution.seed_champions:
-        path = resolve_path(name)
-        raw, _ = read_toml(path)
-        out.append({**network_of(path, raw.get(CHAMPION_TABLE)), "path": path,
-                    "physics": dict(raw.get("physics", {}))})  # fmt: skip
-    return out
+    return [_read(resolve_path(name)) for name in cfg.evolution.seed_champions]
 
 
 def _outside(values: np.ndarray, lo: float, hi: float) -> float | None:
@@ -137,11 +136,9 @@ def seed_errors(cfg) -> list[tuple[str, str]]:
             errors.append((where, f"no such file {name!r}"))
             continue
         try:
-            raw, _ = read_toml(path)
-            net = network_of(path, raw.get(CHAMPION_TABLE))
+            net = _read(path)
         except ConfigError as e:
             errors += [(where, line) for line in e.messages]
             continue
-        net["physics"] = dict(raw.get("physics", {}))
         errors += [(where, f"{path}: {m}") for m in _network_errors(cfg, net)]
     return errors
