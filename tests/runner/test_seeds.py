@@ -126,3 +126,15 @@ def test_a_seed_outside_the_runs_gene_range_is_refused(tmp_path):
     )
     with pytest.raises(Exception, match=r"champion.weight: .* is outside ctrnn.weight_range"):
         load_config(tmp_path / "x.toml")
+
+
+def test_a_record_replays_without_its_seeds(champion_file, tmp_path):
+    """A champion file (a resolved config) whose seeds have moved still loads: the seeds
+    are checked in experiment files only."""
+    _, champ, path = champion_file
+    text = path.read_text().replace("seed_champions = []", 'seed_champions = ["moved.toml"]')
+    assert 'seed_champions = ["moved.toml"]' in text
+    (tmp_path / "record.toml").write_text(text)
+    cfg, again, _ = champions.load_champion_file(tmp_path / "record.toml")
+    assert cfg.evolution.seed_champions == ("moved.toml",)
+    np.testing.assert_array_equal(again.weight, champ.weight)
