@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from runner.config.loader import ConfigError, read_toml
+from runner.config.schema_modulation import resolve_path
 from runner.config.schema_sensors import MAX_SENSORS, SENSORS
 
 CHAMPION_TABLE = "champion"  # a champion file's table of the network (runner.evolution.champions)
@@ -64,9 +65,13 @@ def _read(path: Path) -> dict:
 
 def seeds(cfg) -> list[dict]:
     """The seed champions' networks (``_read``), in ``evolution.seed_champions`` order."""
-    from runner.config.schema_modulation import resolve_path
-
     return [_read(resolve_path(name)) for name in cfg.evolution.seed_champions]
+
+
+def body_of(cfg, net: dict) -> list:
+    """A seed's values of the evolved body dimensions (``morphology.genes``): its file's
+    ``[physics]``, else the run's own."""
+    return [net["physics"].get(k, getattr(cfg.physics, k)) for k in cfg.morphology.genes]
 
 
 def _outside(values: np.ndarray, lo: float, hi: float) -> float | None:
@@ -111,9 +116,8 @@ def _network_errors(cfg, net: dict) -> list[str]:
         bad = _outside(np.array([net["coef_gain"]]), -s.coef_gain_range, s.coef_gain_range)
         if bad is not None:
             out.append(f"{CHAMPION_TABLE}.coef_gain: {bad:g} is outside sensors.coef_gain_range")
-    for key in cfg.morphology.genes:
+    for key, value in zip(cfg.morphology.genes, body_of(cfg, net), strict=True):
         lo, hi = getattr(cfg.morphology, key)
-        value = net["physics"].get(key, getattr(cfg.physics, key))
         if not isinstance(value, int | float) or _outside(np.array([value]), lo, hi) is not None:
             out.append(f"physics.{key}: {value!r} is outside morphology.{key} [{lo:g}, {hi:g}]")
     return out
@@ -123,8 +127,6 @@ def seed_errors(cfg) -> list[tuple[str, str]]:
     """(key within ``[evolution]``, message) for every seed champion that cannot start
     ``cfg``'s runs: a missing or malformed file, more seeds than the population, a value
     outside its gene's range (the message names the champion file and its key)."""
-    from runner.config.schema_modulation import resolve_path
-
     names = cfg.evolution.seed_champions
     errors = []
     if len(names) > cfg.evolution.population:

@@ -187,13 +187,12 @@ def seed_genomes(cfg, strategy: str, nets: list[dict]) -> np.ndarray | None:
     c, morph, spec = cfg.ctrnn, cfg.morphology, genome.get_strategy(strategy)
     rows = []
     for net in nets:
-        body = [net["physics"].get(k, getattr(cfg.physics, k)) for k in morph.genes]
         core = genome.encode(
             spec, net["weight"], net["tau"], net["bias0"], c.weight_range, c.bias_range,
             c.tau_range,
         )  # fmt: skip
         sensors = cfg.sensors.encode(net["sensor_weight"], net["coef_gain"], c.n_neurons)
-        rows.append(np.concatenate([core, sensors, morph.encode(body)]))
+        rows.append(np.concatenate([core, sensors, morph.encode(config_seeds.body_of(cfg, net))]))
     return np.array(rows)
 
 
