@@ -29,6 +29,8 @@ from runner.taichi_env import fast_math
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "results_parity.md"
+# The ODE fixtures (copies of ../shared/fixtures, bench/fixtures/README.md)
+FIXTURE = ROOT / "bench" / "fixtures" / "ode-robust-walker"
 FIXTURE_KEY = "ode_robust_walker"
 
 DT = 0.01
@@ -40,6 +42,7 @@ FOLLOW_TOL = 0.1  # rad/s: a joint follows the command when its rate is this clo
 # the sole's six boxes span |x| <= 0.30, |y| <= 0.05, z in [-0.047, 0].
 FOOT_REGION = ((-0.32, 0.32), (-0.07, 0.07), (-0.08, 0.02))
 SECTION = "<!-- parity:{} -->"
+SECTIONS = ("fixture", "transfer", "transplant", "ode_factors")  # in the file's order
 
 
 @dataclass
@@ -375,7 +378,9 @@ def write_section(out: Path, mode: str, text: str) -> None:
         "machine: 2-core CPU, shared.\n\n"
     )
     body = "".join(
-        SECTION.format(k) + "\n" + sections[k] for k in ("fixture", "transfer") if k in sections
+        SECTION.format(k) + "\n" + sections[k]
+        for k in ("fixture", "transfer", "transplant")
+        if k in sections
     )
     title = "# Engine parity: ODE, our solver, MuJoCo (bench/parity.py, bench/transfer.py)"
     out.write_text(title + "\n\n" + body)

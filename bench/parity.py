@@ -7,7 +7,7 @@ Usage::
 
 The fixture mode (bench/transfer.py is the transfer mode, champion files in MuJoCo; what
 both share is in bench/engines.py). ``--fixture``
-(``/work/shared/fixtures/ode-robust-walker``) holds a controller evolved in ODE 0.16.2
+(``bench/fixtures/ode-robust-walker``) holds a controller evolved in ODE 0.16.2
 (``network.toml``, whose header states the protocol) and ODE's per-step state
 (``trajectory.csv``: row k is the state after physics step k + 1). The network has no
 sensory input, so its outputs o are a fixed time series, independent of the body; every
@@ -83,6 +83,7 @@ if sys.path and Path(sys.path[0]).resolve() == ROOT / "bench":
 
 from bench.engines import (  # noqa: E402
     DT,
+    FIXTURE,
     FIXTURE_KEY,
     OUT,
     Trace,
@@ -98,7 +99,6 @@ from bench.engines import (  # noqa: E402
 )
 from bench.mjcf import V_SAT  # noqa: E402
 
-FIXTURE = Path("/work/shared/fixtures/ode-robust-walker")
 TEMPLATE = ROOT / "experiments" / "champions" / "fig6_flat_walker.toml"
 JOINTS = ("L hip", "L knee", "L ankle", "R hip", "R knee", "R ankle")
 # (label, tolerance, unit) per compared quantity; see the module docstring.

@@ -1,4 +1,4 @@
-"""Transfer: committed champion files replayed in MuJoCo, each under its own config.
+"""Transfer: committed champion files replayed in MuJoCo and ODE, each under its own config.
 
 Usage::
 
@@ -6,19 +6,31 @@ Usage::
 
 The transfer mode of the engine parity (bench/parity.py is the fixture mode, whose docstring
 describes the engines; what both share is in bench/engines.py). Each champion file is
-replayed in MuJoCo under its own config (body, slope or flat-to-slope ground, mapping, band,
-episode): the outputs come from the champion's own network, the ``activation`` series of
-our replay's .npz (``cpg replay FILE -o DIR -q``; a second replay with the band opened
-when ours leaves it early, to get the whole series); valid for open-loop networks only,
-so a file with sensors (``[sensors] inputs``, a slope-driven coef) is skipped. Per
-champion: MuJoCo's time in band, distance (along the walking direction) and whether it
-stays in the band for the whole episode, beside our replay's ``gait.json``
-(``gait_class``, ``duration_s``, ``distance_m``).
+replayed in MuJoCo and in ODE (bench/ode_engine.py: ODE 0.16.2 as the fixture's header
+sets it up, the body without armature, which ODE has not) under its own config (body,
+slope or flat-to-slope ground, mapping, band, episode): the outputs come from the
+champion's own network, the ``activation`` series of our replay's .npz (``cpg replay
+FILE -o DIR -q``; a second replay with the band opened when ours leaves it early, to get
+the whole series); valid for open-loop networks only, so a file with sensors (``[sensors]
+inputs``, a slope-driven coef) is skipped. Per champion and engine: the time in band,
+the distance (along the walking direction), how it ended and how closely the joints
+follow the command, beside our replay's ``gait.json`` (``gait_class``, ``duration_s``,
+``distance_m``). The replay is the config's own episode: a champion evolved under node
+noise replays under that noise, keyed by its network (``runner.evolution.evaluator``),
+so the series is one draw of it.
 
-It writes the transfer section of ``--out`` (the fixture section is kept). Costs: each
+Robustness in ODE: ``NOISE_TRIALS`` replays in ODE, each driven by the network's outputs
+under node noise of ``NOISE_VARIANCE`` (``noisy_outputs``: the float64 reference network,
+fixed draws, not ``cpg robustness``'s), counted when they stay in the band for the whole
+episode (a weaker test than our gait classifier's "walker"; their median time in band
+beside it). A champion with a coef schedule gets none (the reference has no schedule).
+``--fixture DIR`` adds the ODE fixture's network, in fig6_flat_walker.toml's config, as
+the first row.
+
+It writes the transfer section of ``--out`` (the other sections are kept). Costs: each
 ``cpg replay`` starts a process with one biped (a new body or ``contact_points`` compiles
-the kernel once, about 2 minutes; cached afterwards); MuJoCo's episodes take well under a
-second each.
+the kernel once, about 2 minutes; cached afterwards); an episode takes well under a
+second in MuJoCo and about 0.7 s in ODE.
 """
 
 from __future__ import annotations
@@ -27,6 +39,7 @@ import argparse
 import subprocess
 import sys
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -39,10 +52,14 @@ from bench.engines import (  # noqa: E402
     OUT,
     command_line,
     cpg_replay,
+    fixture_champion,
     follow,
     mujoco_run,
     write_section,
 )
+from bench.ode_engine import ode_run  # noqa: E402
+
+TEMPLATE = ROOT / "experiments" / "champions" / "fig6_flat_walker.toml"
 
 
 def open_loop(cfg) -> str | None:
@@ -57,10 +74,37 @@ def open_loop(cfg) -> str | None:
     return None
 
 
+NOISE_VARIANCE, NOISE_TRIALS, NOISE_SEED = 1e-4, 16, 2012
+
+
+def noisy_outputs(cfg, champ, n_steps: int, variance=NOISE_VARIANCE, trials=NOISE_TRIALS):
+    """[trials, n_steps, N] the champion's open-loop outputs under node noise of
+    ``variance``, float64 (``ctrnn.simulate_reference`` from y = 0 through the warm-up, as
+    ``runner.experiments.paper.open_loop_outputs``): trial k keyed by net_id k and the
+    seed ``NOISE_SEED``, so the draws are fixed, and independent of ``cpg robustness``'s."""
+    import ctrnn
+    from runner.evolution import genome
+
+    spec = genome.get_strategy(champ.strategy)
+    settings = genome.settings_for(cfg, spec.ctrnn_variant, variance, NOISE_SEED)
+    weight = champ.weight if champ.weight.ndim == 2 else champ.weight[0]
+    params = ctrnn.Params(
+        np.repeat(weight[None], trials, 0),
+        np.repeat(champ.tau.reshape(1, -1), trials, 0),
+        np.repeat(champ.bias0.reshape(1, -1), trials, 0),
+        net_id=np.arange(trials),
+    )
+    warm = cfg.fitness.warmup_steps
+    res = ctrnn.simulate_reference(params, np.zeros(params.tau.shape), warm + n_steps, settings)
+    return res.output[:, warm + 1 :]
+
+
 def transfer_one(path: Path, work: Path) -> dict:
     """One champion file: our replay's gait and MuJoCo's episode on its outputs."""
+    from runner.config.schema_modulation import CoefSchedule
     from runner.evolution.champions import load_champion_file
     from runner.evolution.evaluator import build_biped
+    from runner.experiments.paper import open_loop_outputs
     from runner.measure.gait import forward_axis
 
     cfg, champ, _ = load_champion_file(path)
@@ -94,9 +138,7 @@ def transfer_one(path: Path, work: Path) -> dict:
     def height(points):
         return ground.separation(points)[0]
 
-    tr = mujoco_run(
-        model,
-        o,
+    common = dict(
         n_steps=n_steps,
         slope_deg=p.slope_deg if transition else slope0,
         transition_x=transition,
@@ -104,29 +146,34 @@ def transfer_one(path: Path, work: Path) -> dict:
         band=(fit.height_lo, fit.height_hi),
         height=height,
         height_of=fit.height_of,
-        mapping=cfg.coupling.mapping,
-        gain=cfg.coupling.gain,
-        vmax=cfg.coupling.max_velocity,
+    )
+    mapping = dict(
+        mapping=cfg.coupling.mapping, gain=cfg.coupling.gain, vmax=cfg.coupling.max_velocity
     )
     fwd = forward_axis(slope0)
-    row["mujoco"] = {
-        "duration_s": tr.n_run * p.dt,
-        "distance_m": tr.distance(fwd),
-        "whole": tr.n_band >= n_steps,
-        "ended": tr.ended,
-        "follow": float(
-            follow(
-                tr,
-                model.joint_limit_lo,
-                model.joint_limit_hi,
-                mapping=cfg.coupling.mapping,
-                gain=cfg.coupling.gain,
-                vmax=cfg.coupling.max_velocity,
-            ).mean()
-        )
-        if tr.n_band
-        else 0.0,
-    }
+    lo, hi = model.joint_limit_lo, model.joint_limit_hi
+    # ODE has no armature (bench/ode_engine.py); MuJoCo gets the model's, as ours does.
+    ode_model = build_biped(replace(p, armature=0.0))
+    for engine, run, mdl in (("mujoco", mujoco_run, model), ("ode", ode_run, ode_model)):
+        tr = run(mdl, o, **common, **mapping)
+        row[engine] = {
+            "duration_s": tr.n_run * p.dt,
+            "distance_m": tr.distance(fwd),
+            "whole": tr.n_band >= n_steps,
+            "ended": tr.ended,
+            "follow": float(follow(tr, lo, hi, **mapping).mean()) if tr.n_band else 0.0,
+        }
+    # ODE under node noise: the whole episode in the band, of NOISE_TRIALS replays
+    row["ode"]["noisy"] = None
+    if not isinstance(cfg.ctrnn.coef, CoefSchedule):  # the reference knows no schedule
+        if cfg.ctrnn.noise_variance == 0.0:  # the reference is our network: a check
+            ref = open_loop_outputs(cfg, champ, len(o))
+            assert np.allclose(ref, o, atol=1e-5), "the reference network is not ours"
+        noisy = [
+            ode_run(ode_model, x, **common, **mapping) for x in noisy_outputs(cfg, champ, n_steps)
+        ]
+        row["ode"]["noisy"] = sum(t.n_band >= n_steps for t in noisy)
+        row["ode"]["noisy_median_s"] = float(np.median([t.n_run * p.dt for t in noisy]))
     row["o_steps"], row["n_steps"] = len(o), n_steps
     row["setting"] = (
         f"{p.biped}, {cfg.coupling.mapping}, "
@@ -142,46 +189,70 @@ def transfer_one(path: Path, work: Path) -> dict:
 
 def run_transfer(args) -> str:
     work = Path(tempfile.mkdtemp(prefix="parity-transfer-"))
-    rows = []
-    for f in args.files:
+    rows, files = [], list(args.files)
+    if args.fixture:  # the ODE-evolved fixture as the first row, in the template's config
+        fixture = Path(args.fixture)
+        files.insert(0, fixture_champion(fixture, TEMPLATE, work / f"{fixture.name}.toml"))
+    for f in files:
         try:
             rows.append(transfer_one(Path(f), work))
         except (subprocess.CalledProcessError, ValueError, KeyError, AssertionError) as e:
             rows.append({"file": Path(f).name, "champion": "?", "skipped": f"failed: {e}"})
+    engines = (("mujoco", "MuJoCo"), ("ode", "ODE"))
+    head = " | ".join(
+        f"{e}: in band (s) | {e}: distance (m) | {e}: ended | {e}: follow (%)" for _, e in engines
+    )
     lines = [
-        "## Transfer: committed champions in MuJoCo",
+        "## Transfer: committed champions in MuJoCo and ODE",
         "",
         f"Command: `{command_line('bench/transfer.py')}`",
         "",
-        "MuJoCo (implicitfast, the velocity servos of bench/mjcf.py) driven by each "
-        "champion's own outputs (our replay's `activation`, open loop) under its own config; "
-        "ours: the replay's gait.json. 'follow': MuJoCo's joints within 0.1 rad/s of the "
-        "commanded rate, % of its in-band steps.",
+        "Each engine is driven by the champion's own outputs (our replay's `activation`, open "
+        "loop) under the champion's own config: MuJoCo (implicitfast, the velocity servos of "
+        "bench/mjcf.py) and ODE 0.16.2 (bench/ode_engine.py: dWorldStep, velocity AMotors, "
+        "six box geoms per foot, no armature). Ours: the replay's gait.json. 'ended': time "
+        "(the whole episode in the band), low or high (left the band). 'follow': the "
+        "engine's joints within 0.1 rad/s of the commanded rate, % of its in-band steps.",
         "",
-        "| champion | setting | ours: class | ours: in band (s) | ours: distance (m) | "
-        "MuJoCo: in band (s) | MuJoCo: distance (m) | MuJoCo: whole episode | MuJoCo: ended "
-        "| MuJoCo: follow (%) |",
-        "|---|---|---|---:|---:|---:|---:|---|---|---:|",
+        f"| champion | setting | ours: class | ours: in band (s) | ours: distance (m) | {head} "
+        f"| ODE, node noise {NOISE_VARIANCE:g}: whole episode (of {NOISE_TRIALS}) | ODE, noise: "
+        "median in band (s) |",
+        "|---|---|---|---:|---:|" + "---:|---:|---|---:|" * len(engines) + "---:|---:|",
     ]
     for r in rows:
         name = f"{r['file']} ({r['champion']})"
         if "skipped" in r:
-            lines.append(f"| {name} | {r['skipped']} | | | | | | | | |")
+            lines.append(f"| {name} | {r['skipped']} |" + " |" * (5 + 4 * len(engines)))
             continue
-        o, m = r["ours"], r["mujoco"]
+        o = r["ours"]
         cut = "" if r["o_steps"] >= r["n_steps"] else f" (o for {r['o_steps']} steps only)"
+        cells = [
+            f"{m['duration_s']:.2f} | {m['distance_m']:.3f} | {m['ended']} | "
+            f"{100 * m['follow']:.1f}"
+            for m in (r[e] for e, _ in engines)
+        ]
         lines.append(
             f"| {name} | {r['setting']}{cut} | {o['gait_class']} | {o['duration_s']:.2f} | "
-            f"{o['distance_m']:.3f} | {m['duration_s']:.2f} | {m['distance_m']:.3f} | "
-            f"{'yes' if m['whole'] else 'no'} | {m['ended']} | {100 * m['follow']:.1f} |"
+            f"{o['distance_m']:.3f} | {' | '.join(cells)} | "
+            + (
+                f"{r['ode']['noisy']} | {r['ode']['noisy_median_s']:.2f} |"
+                if r["ode"]["noisy"] is not None
+                else "- (a coef schedule) | - |"
+            )
         )
     return "\n".join(lines)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("files", nargs="+", metavar="FILE.toml", help="champion files to replay")
+    ap.add_argument("files", nargs="*", metavar="FILE.toml", help="champion files to replay")
     ap.add_argument("--out", default=str(OUT.relative_to(ROOT)))
+    ap.add_argument(
+        "--fixture",
+        metavar="DIR",
+        help="also replay an ODE fixture's network (network.toml) in "
+        f"{TEMPLATE.relative_to(ROOT)}'s config, as the first row",
+    )
     args = ap.parse_args(argv)
     out = Path(args.out)
     if not out.is_absolute():
