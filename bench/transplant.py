@@ -66,6 +66,14 @@ READINGS = {
     "cfm 1e-5": ({"cfm": 1e-5}, {}),
     "all points": ({}, {"contact_points": "all"}),
     "ode contacts": (ODE_CONTACT, {"contact_points": "all"}),
+    "friction cfm 1e-5": ({"friction_cfm": 1e-5}, {}),
+    "pgs 200 sweeps": ({"n_iter": 200}, {}),
+    "pgs 2000 sweeps": ({"n_iter": 2000}, {}),
+    "ode contacts + pgs 2000 sweeps": ({**ODE_CONTACT, "n_iter": 2000}, {"contact_points": "all"}),
+    "ode contacts + friction cfm 1e-5": (
+        {**ODE_CONTACT, "friction_cfm": 1e-5},
+        {"contact_points": "all"},
+    ),
     "ode contacts + limits": (
         {**ODE_CONTACT, "speculative_limits": False, "cfm": 1e-5},
         {"contact_points": "all"},

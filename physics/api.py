@@ -25,6 +25,7 @@ from physics.settings import (
     DEFAULT_BETA,
     DEFAULT_CFM,
     DEFAULT_CONTACT_MARGIN,
+    DEFAULT_FRICTION_CFM,
     DEFAULT_FRICTION_MODEL,
     DEFAULT_ITERATIONS,
     DEFAULT_MAX_CONTACTS,
@@ -156,7 +157,8 @@ class SimParams:
     (physics/contacts.py); speculative_limits (i32 0/1): limit rows before a stop is
     reached (within LIMIT_MARGIN or one step of it) or only beyond it (physics/solver.py);
     friction_box (i32 0/1): friction rows bounded by mu lambda_n (cone, 0) or by mu dt
-    whatever the normal load (box, 1: ODE without dContactApprox1).
+    whatever the normal load (box, 1: ODE without dContactApprox1); friction_comp (the
+    friction rows' impulse compliance, s/kg: ``friction_cfm`` / dt, ODE's CFM of those rows).
 
     ``values`` holds the settings last set, by ``SimParams.set``'s argument names.
     """
@@ -182,6 +184,7 @@ class SimParams:
         self.speculative_contacts = ti.field(ti.i32, ())
         self.speculative_limits = ti.field(ti.i32, ())
         self.friction_box = ti.field(ti.i32, ())
+        self.friction_comp = ti.field(F, ())
         self.values: dict = {}
         self.set(dt, gravity, ground, friction, n_iter, beta, slop, cfm, **more)
 
@@ -199,6 +202,7 @@ class SimParams:
         speculative_contacts=DEFAULT_SPECULATIVE_CONTACTS,
         speculative_limits=DEFAULT_SPECULATIVE_LIMITS,
         friction_model=DEFAULT_FRICTION_MODEL,
+        friction_cfm=DEFAULT_FRICTION_CFM,
     ) -> None:
         """Set every scalar (no recompile: they are fields)."""
         if friction_model not in FRICTION_MODELS:
@@ -209,7 +213,7 @@ class SimParams:
             dt=dt, gravity=gravity, ground=ground, friction=friction, n_iter=n_iter, beta=beta,
             slop=slop, cfm=cfm, contact_margin=contact_margin,
             speculative_contacts=speculative_contacts, speculative_limits=speculative_limits,
-            friction_model=friction_model,
+            friction_model=friction_model, friction_cfm=friction_cfm,
         )  # fmt: skip
         self.dt[None] = dt
         self.gravity[None] = (0.0, 0.0, gravity)
@@ -223,6 +227,7 @@ class SimParams:
         self.speculative_contacts[None] = int(bool(speculative_contacts))
         self.speculative_limits[None] = int(bool(speculative_limits))
         self.friction_box[None] = int(friction_model == "box")
+        self.friction_comp[None] = friction_cfm / dt
 
     def set_ground(self, ground: Ground | Stairs) -> None:
         v = ground.kernel_values()
@@ -444,6 +449,8 @@ class BipedSim:
             are contact rows, see physics/contacts.py (ODE's reading: 0.0 and False);
             speculative_limits: limit rows before a stop is reached (ODE: False).
             friction_model: "cone" (|f_t| <= mu f_n) or "box" (|f_t| <= mu, ODE's default).
+            friction_cfm: ODE's CFM of the friction rows (0: rigid; ODE's fixtures: 1e-5),
+            a compliance of friction_cfm / dt on each friction row's impulse.
         max_contacts: active contacts per biped; more sets errno 4 for that biped.
 
     All getters return NumPy arrays with the biped index first.
@@ -467,6 +474,7 @@ class BipedSim:
         speculative_contacts: bool = DEFAULT_SPECULATIVE_CONTACTS,
         speculative_limits: bool = DEFAULT_SPECULATIVE_LIMITS,
         friction_model: str = DEFAULT_FRICTION_MODEL,
+        friction_cfm: float = DEFAULT_FRICTION_CFM,
         max_contacts: int = DEFAULT_MAX_CONTACTS,
     ):
         self.model_np = model
@@ -476,6 +484,7 @@ class BipedSim:
             dt, gravity, ground or Ground.plane(slope_deg), friction, n_iter, beta, slop, cfm,
             contact_margin=contact_margin, speculative_contacts=speculative_contacts,
             speculative_limits=speculative_limits, friction_model=friction_model,
+            friction_cfm=friction_cfm,
         )  # fmt: skip
         self.state = StateFields(self.model, n_envs, max_contacts)
         self.reset()
@@ -485,7 +494,8 @@ class BipedSim:
     def configure(self, *, slope_deg=None, **changes):
         """Change scalars without recompiling (they are fields); then call reset().
         Keywords: ``SimParams.set``'s (dt, gravity, ground, friction, n_iter, beta, slop,
-        cfm, contact_margin, speculative_contacts, speculative_limits, friction_model);
+        cfm, contact_margin, speculative_contacts, speculative_limits, friction_model,
+        friction_cfm);
         ``slope_deg`` sets one plane, ``ground`` a ``physics.ground.Ground`` or ``Stairs``;
         None keeps a value."""
         if slope_deg is not None:

@@ -16,7 +16,9 @@ exists (the motor rows' box handling below is never reached from there):
 If every impulse is within its bounds and no other row is violated, that is the
 solution of the complementarity problem and PGS is skipped; otherwise the impulses
 (clipped to their bounds) warm-start PGS. eps_r = DIRECT_EPS / (J_r M^-1 J_r^T)
-leaves a relative constraint error of about DIRECT_EPS.
+leaves a relative constraint error of about DIRECT_EPS. A friction row has the compliance
+``physics.friction_cfm`` / dt besides (``SimParams.friction_comp``, 0 by default): its
+eps_r is that plus the above, the soft row of ODE's CFM solved exactly.
 """
 
 import taichi as ti
@@ -62,7 +64,19 @@ def func_row_active(state: ti.template(), i_e, r, box):
 
 
 @ti.func
-def func_equality_solve(model: ti.template(), state: ti.template(), i_e, n_rows, box):
+def func_row_eps(state: ti.template(), i_e, r, friction_comp):
+    """eps_r x row_invd: the compliance of row r as an equality, times row_invd (so that
+    1 / eps_r = row_invd / this; DIRECT_EPS itself when the row has no compliance)."""
+    comp = ti.cast(0.0, F)
+    if state.row_kind[i_e, r] >= ROW_FRICTION:
+        comp = friction_comp
+    return DIRECT_EPS + comp * state.row_invd[i_e, r]
+
+
+@ti.func
+def func_equality_solve(
+    model: ti.template(), state: ti.template(), i_e, n_rows, box, friction_comp
+):
     """Solve with the active rows as (softened) equalities; returns (v local, n_active)."""
     nd = ti.static(model.n_dofs)
     nf = state.n_free[i_e]
@@ -91,7 +105,7 @@ def func_equality_solve(model: ti.template(), state: ti.template(), i_e, n_rows,
             n_active += 1
         elif func_row_active(state, i_e, r, box) == 1:
             n_active += 1
-            w = state.row_invd[i_e, r] / DIRECT_EPS
+            w = state.row_invd[i_e, r] / func_row_eps(state, i_e, r, friction_comp)
             jb = state.row_b[i_e, r]
             for k in range(nd):
                 jb -= (
@@ -133,11 +147,12 @@ def func_direct_solve(
     nd = ti.static(model.n_dofs)
     mu = params.mu[None]
     box = params.friction_box[None]
+    friction_comp = params.friction_comp[None]
     func_guess_active(state, i_e, n_rows, box)
     ok = False
     v = ti.Vector.zero(F, nd)
     for _ in range(DIRECT_ROUNDS):
-        v_try, n_active = func_equality_solve(model, state, i_e, n_rows, box)
+        v_try, n_active = func_equality_solve(model, state, i_e, n_rows, box, friction_comp)
         v = v_try
         changed = 0
         for r in range(n_rows):
@@ -153,7 +168,7 @@ def func_direct_solve(
             elif act == ACT_AT_HI:
                 lam = hi
             elif func_row_active(state, i_e, r, box) == 1:
-                lam = gap * state.row_invd[i_e, r] / DIRECT_EPS
+                lam = gap * state.row_invd[i_e, r] / func_row_eps(state, i_e, r, friction_comp)
             state.row_lam_new[i_e, r] = lam
             new_act = act
             if state.row_kind[i_e, r] == ROW_MOTOR:

@@ -13,6 +13,9 @@ DEFAULT_CONTACT_MARGIN = 2e-3  # m: candidate points this close to the ground ar
 DEFAULT_SPECULATIVE_CONTACTS = True  # also points that one free step would bring within the margin
 FRICTION_MODELS = ("cone", "box")  # |lambda_t| <= mu lambda_n, or <= mu dt (ODE's default)
 DEFAULT_FRICTION_MODEL = "cone"
+# ODE's CFM of the friction rows (its units: the row's impulse compliance is this / dt); 0:
+# rigid friction rows. ODE's fixtures use 1e-5, and their gaits need it (docs/physics.md).
+DEFAULT_FRICTION_CFM = 0.0
 DEFAULT_SPECULATIVE_LIMITS = True  # limit rows within 0.05 rad of a stop, or one step from it
 DEFAULT_MAX_CONTACTS = 64
 GRAVITY = -9.81  # m/s^2 along the world z (Sect. 5)

@@ -31,10 +31,12 @@ motors (ODE's velocity motor: a target rate, |torque| <= max_torque):
    (from the Cholesky factor, 0 on the held DoFs) and target velocity b_r, one update
    of row r is
 
-    lambda_r <- clamp(lambda_r + (b_r - J_r v) / (J_r W_r + cfm), lo_r, hi_r)
+    lambda_r <- clamp(lambda_r + (b_r - J_r v - c_r lambda_r) / (J_r W_r + cfm + c_r), lo_r, hi_r)
     v        <- v + W_r * delta lambda_r
 
-   in the rows' order above (the last ones win where rows fight).
+   in the rows' order above (the last ones win where rows fight). c_r is a row's
+   compliance: ``friction_cfm`` / dt for the friction rows (ODE's CFM of those rows,
+   0 by default), 0 for the others; PGS converges to the soft rows' exact solution.
 4. A held motor whose impulse leaves its bounds becomes a bounded row (MODE_SAT) and
    the next round solves the step again (func_update_motor_modes); the modes persist
    across steps, so one round is usual.
@@ -225,15 +227,18 @@ def func_masked_system(model: ti.template(), state: ti.template(), params: ti.te
 
 
 @ti.func
-def func_finish_free_row(model: ti.template(), state: ti.template(), i_e, r, cfm, kind, slot, lam0):
+def func_finish_free_row(
+    model: ti.template(), state: ti.template(), i_e, r, cfm, comp, kind, slot, lam0
+):
     """Complete row r (Jacobian in state.row_jac): W = M_FF^-1 J_F^T (0 on held DoFs),
-    1 / (J W + cfm), kind, slot and warm-start impulse. Returns r + 1."""
+    1 / (J W + cfm + comp) (comp: the row's compliance), kind, slot and warm-start
+    impulse. Returns r + 1."""
     nd = ti.static(model.n_dofs)
     func_solve_free(state, i_e, state.row_jac, r, state.row_w, r, nd)
     d = ti.cast(cfm, F)
     for k in range(nd):
         d += state.row_jac[i_e, r, k] * state.row_w[i_e, r, k]
-    state.row_invd[i_e, r] = 1.0 / d
+    state.row_invd[i_e, r] = 1.0 / (d + comp)
     state.row_kind[i_e, r] = kind
     state.row_slot[i_e, r] = slot
     state.row_lam[i_e, r] = lam0
@@ -253,6 +258,7 @@ def func_build_rows(model: ti.template(), state: ti.template(), params: ti.templ
     cfm = params.cfm[None]
     speculative = params.speculative_limits[None]
     box = params.friction_box[None]
+    friction_comp = params.friction_comp[None]
     r = 0
     for i_j in range(model.n_joints):
         if state.motor_mode[i_e, i_j] == MODE_SAT:
@@ -261,7 +267,7 @@ def func_build_rows(model: ti.template(), state: ti.template(), params: ti.templ
             state.row_lo[i_e, r] = state.mot_lo[i_e, i_j]
             state.row_hi[i_e, r] = state.mot_hi[i_e, i_j]
             lam0 = state.motor_lambda[i_e, i_j]
-            r = func_finish_free_row(model, state, i_e, r, cfm, ROW_MOTOR, i_j, lam0)
+            r = func_finish_free_row(model, state, i_e, r, cfm, 0.0, ROW_MOTOR, i_j, lam0)
     for i_j in range(model.n_joints):
         if state.motor_mode[i_e, i_j] != MODE_HOLD:
             q = state.joint_q[i_e, i_j]
@@ -283,7 +289,7 @@ def func_build_rows(model: ti.template(), state: ti.template(), params: ti.templ
                     state.row_hi[i_e, r] = 1e30
                     lam0 = state.limit_lambda[i_e, i_j, side]
                     r = func_finish_free_row(
-                        model, state, i_e, r, cfm, ROW_LIMIT_LO + side, i_j, lam0
+                        model, state, i_e, r, cfm, 0.0, ROW_LIMIT_LO + side, i_j, lam0
                     )
     tangent2 = params.plane_tangent2[None]
     for i_c in range(state.n_contacts[i_e]):
@@ -299,7 +305,7 @@ def func_build_rows(model: ti.template(), state: ti.template(), params: ti.templ
         state.row_lo[i_e, r] = 0.0
         state.row_hi[i_e, r] = 1e30
         lam0 = state.cand_lambda[i_e, i_w, 0]
-        r = func_finish_free_row(model, state, i_e, r, cfm, ROW_NORMAL, i_w, lam0)
+        r = func_finish_free_row(model, state, i_e, r, cfm, 0.0, ROW_NORMAL, i_w, lam0)
         for t in range(2):
             d = tangent1
             if t == 1:
@@ -313,7 +319,9 @@ def func_build_rows(model: ti.template(), state: ti.template(), params: ti.templ
                 state.row_lo[i_e, r] = -params.mu[None] * dt
                 state.row_hi[i_e, r] = params.mu[None] * dt
             lam0 = state.cand_lambda[i_e, i_w, 1 + t]
-            r = func_finish_free_row(model, state, i_e, r, cfm, ROW_FRICTION + t, i_w, lam0)
+            r = func_finish_free_row(
+                model, state, i_e, r, cfm, friction_comp, ROW_FRICTION + t, i_w, lam0
+            )
     return r
 
 
@@ -327,6 +335,7 @@ def func_pgs(model: ti.template(), state: ti.template(), params: ti.template(), 
     nd = ti.static(model.n_dofs)
     mu = params.mu[None]
     box = params.friction_box[None]
+    friction_comp = params.friction_comp[None]
     v = ti.Vector.zero(F, nd)
     for k in ti.static(range(nd)):
         v[k] = state.vstart[i_e, 0, k]
@@ -338,14 +347,18 @@ def func_pgs(model: ti.template(), state: ti.template(), params: ti.template(), 
         for r in range(n_rows):
             lo = state.row_lo[i_e, r]
             hi = state.row_hi[i_e, r]
-            if state.row_kind[i_e, r] >= ROW_FRICTION and not box:
-                hi = mu * state.row_lam[i_e, ti.cast(lo, ti.i32)]
-                lo = -hi
+            comp = ti.cast(0.0, F)
+            if state.row_kind[i_e, r] >= ROW_FRICTION:
+                comp = friction_comp
+                if not box:
+                    hi = mu * state.row_lam[i_e, ti.cast(lo, ti.i32)]
+                    lo = -hi
             lam0 = state.row_lam[i_e, r]
             jv = ti.cast(0.0, F)
             for k in ti.static(range(nd)):
                 jv += state.row_jac[i_e, r, k] * v[k]
-            lam = ti.min(ti.max(lam0 + (state.row_b[i_e, r] - jv) * state.row_invd[i_e, r], lo), hi)
+            step = (state.row_b[i_e, r] - jv - comp * lam0) * state.row_invd[i_e, r]
+            lam = ti.min(ti.max(lam0 + step, lo), hi)
             dlam = lam - lam0
             for k in ti.static(range(nd)):
                 v[k] += state.row_w[i_e, r, k] * dlam

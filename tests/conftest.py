@@ -37,6 +37,7 @@ def _restore(sim) -> None:
         speculative_contacts=settings.DEFAULT_SPECULATIVE_CONTACTS,
         speculative_limits=settings.DEFAULT_SPECULATIVE_LIMITS,
         friction_model=settings.DEFAULT_FRICTION_MODEL,
+        friction_cfm=settings.DEFAULT_FRICTION_CFM,
     )  # fmt: skip
     sim.reset()
 

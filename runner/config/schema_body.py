@@ -286,6 +286,16 @@ class Physics:
             "while it carries no load)",
         ),
     )
+    friction_cfm: float = field(
+        default=_solver.DEFAULT_FRICTION_CFM,
+        metadata=meta(
+            doc="ODE's constraint force mixing of the friction rows, in ODE's units (the "
+            "rows' impulse compliance is this / dt): 0, rigid; ODE's fixtures run at 1e-5, "
+            "and their gaits walk there only with it (bench/ode_factors.py, docs/physics.md)",
+            ge=0,
+            le=1,
+        ),
+    )
     speculative_limits: bool = field(
         default=_solver.DEFAULT_SPECULATIVE_LIMITS,
         metadata=meta(

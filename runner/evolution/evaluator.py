@@ -118,6 +118,7 @@ class Evaluator:
             speculative_contacts=p.speculative_contacts,
             speculative_limits=p.speculative_limits,
             friction_model=p.friction_model,
+            friction_cfm=p.friction_cfm,
         )
 
     def accepts(self, cfg) -> bool:

@@ -89,6 +89,26 @@ def test_friction_compliance_is_what_the_robust_walker_needs():
     assert rigid.ended == "low" and rigid.n_band < 300
 
 
+@pytest.mark.parametrize("cfm", [1e-4, 1e-3])
+def test_friction_slip_creeps_as_our_friction_cfm(cfm):
+    """ODE's force-dependent slip on the friction rows (OdeBiped(friction_cfm=...)): the
+    1 kg box on a 30 deg slope under infinite friction creeps downhill at cfm m g sin(30
+    deg) / 4, the rate our physics.friction_cfm gives it
+    (tests/physics/test_physics_contact_readings.py)."""
+    model = build_model("box", joint_armature=0.0)
+    s = np.deg2rad(30.0)
+    pose = (0.05 * np.array([-np.sin(s), 0.0, np.cos(s)]),  # resting flat on the slope
+            np.array([np.cos(-s / 2), 0.0, np.sin(-s / 2), 0.0]), np.zeros(0))  # fmt: skip
+    sim = OdeBiped(model, slope_deg=30.0, friction_cfm=cfm, pose=pose)
+    down = np.array([-np.cos(s), 0.0, -np.sin(s)])
+    for _ in range(100):  # ODE's contacts settle by their ERP
+        sim.step([])
+    v = sim.body_state()["vel"][0] @ down
+    expect = cfm * model.body_mass[0] * G * np.sin(s) / 4
+    np.testing.assert_allclose(v, expect, rtol=0.05)
+    sim.close()
+
+
 def test_missing_library_is_one_clear_error(monkeypatch):
     ode_engine.ode_library.cache_clear()
     monkeypatch.setattr(ode_engine.ctypes.util, "find_library", lambda name: None)

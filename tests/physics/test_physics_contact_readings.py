@@ -69,6 +69,38 @@ def test_friction_bound_of_a_sliding_box(box, model):
     assert np.abs(box.qvel()[0, 3:]).max() < 1e-4  # it slides, it does not tip (rad/s)
 
 
+def _creep(box, cfm, slope_deg=30.0, steps=40):
+    """(velocity along the slope, m/s, positive downhill; its change over the last 10
+    steps) of the box resting flat on the slope, on its four bottom corners, under maximum
+    friction."""
+    s = np.deg2rad(slope_deg)
+    box.configure(slope_deg=slope_deg, friction_cfm=cfm)
+    box.reset(base_pos=HALF * np.array([-np.sin(s), 0.0, np.cos(s)]),
+              base_quat=[np.cos(-s / 2), 0.0, np.sin(-s / 2), 0.0])  # fmt: skip
+    box.step(steps - 10)
+    down = np.array([-np.cos(s), 0.0, -np.sin(s)])  # the slope rises along +x
+    v0 = box.qvel()[0, :3] @ down
+    box.step(10)
+    v = box.qvel()[0, :3] @ down
+    return v, v - v0
+
+
+@pytest.mark.parametrize("cfm", [1e-4, 1e-3])
+def test_friction_compliance_lets_a_loaded_contact_creep(box, cfm):
+    """ODE's CFM on the friction rows (physics.friction_cfm): a soft row J v = -(cfm / dt)
+    lambda. A rigid 1 kg box on a 30 deg slope under maximum friction shares its downhill
+    load m g sin(30 deg) equally among its four corners' rows, so it creeps downhill at
+    the steady rate cfm m g sin(30 deg) / 4, as ODE's force-dependent slip makes it (the
+    same box in ODE: tests/bench/test_ode_engine.py). Rigid rows (0, the default) hold it."""
+    v, dv = _creep(box, cfm)
+    mass = box.model_np.body_mass[0]
+    expect = cfm * mass * 9.81 * np.sin(np.deg2rad(30.0)) / 4
+    np.testing.assert_allclose(v, expect, rtol=1e-4)  # + the direct solve's 1e-8 (rel.)
+    assert abs(dv) < 1e-9 * expect  # steady
+    rigid, _ = _creep(box, 0.0)
+    assert abs(rigid) < 1e-9
+
+
 def test_unknown_settings_are_refused(box):
     with pytest.raises(ValueError, match="friction_model"):
         box.configure(friction_model="ice")
