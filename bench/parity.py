@@ -3,10 +3,10 @@
 Usage::
 
     .venv/bin/python bench/parity.py [--fixture DIR] [--out bench/results_parity.md]
-                                     [--readings today,ode]
+                                     [--readings today,ode_contacts,ode] [--no-noise]
 
-The fixture mode (bench/transfer.py is the transfer mode, champion files in MuJoCo; what
-both share is in bench/engines.py). ``--fixture``
+The fixture mode (bench/transfer.py is the transfer mode, champion files in MuJoCo and
+ODE; what both share is in bench/engines.py). ``--fixture``
 (``bench/fixtures/ode-robust-walker``) holds a controller evolved in ODE 0.16.2
 (``network.toml``, whose header states the protocol) and ODE's per-step state
 (``trajectory.csv``: row k is the state after physics step k + 1). The network has no
@@ -23,12 +23,15 @@ The engines:
 - **ODE**: the CSV. Its frame 0 (not in the CSV) is our standing pose
   (``BipedModel.standing_pose``): ODE's first row is that pose after one free fall step
   (ODE makes no contact at zero depth), so the two start alike.
+- **ODE[here]**: ODE 0.16.2 run here (bench/ode_engine.py, the fixture's set-up), driven
+  by the CSV's outputs: how closely our ODE build is the fixture's.
 - **ours[READING]**: ``cpg replay`` of a champion file written from
   ``experiments/champions/fig6_flat_walker.toml`` (the walkable reading: 60 cm sole,
   servo mapping, coef 0.3, ...) with the fixture's weight, tau, bias0 and no node noise,
-  under a named reading (``READINGS``: "today", the defaults; "ode", ODE's contact
-  reading). Its own network drives it (the kernel knows no other input); the "o vs ODE"
-  column shows that this is the CSV's series.
+  under a named reading (``READINGS``: "today", the defaults; "ode_contacts", ODE's
+  contact reading; "ode", ODE's whole reading, the ``[physics]`` table of
+  experiments/profiles/robust_ode.toml). Its own network drives it (the kernel knows no
+  other input); the "o vs ODE" column shows that this is the CSV's series.
 - **MuJoCo**: ``bench/mjcf.py``'s MJCF of the same ``BipedModel``
   (``runner.evolution.evaluator.build_biped`` of the champion's ``[physics]`` table, so
   the same armature, 0.01 kg m^2), ``implicitfast``, dt 0.01, friction 1e6 with the
@@ -61,7 +64,10 @@ points that touch that foot in the step: ODE's printed counts, ours the frame's
 contact rows inside the foot's bounding region, MuJoCo's ``d.contact`` of ``mj_step``
 (found at the state before the step, as ODE's and ours).
 
-It writes the fixture section of ``--out`` (the transfer section is kept). Costs: each
+Unless ``--no-noise``: a table of the fixture under node noise 1e-4, 16 replays in ODE
+(here) and under each reading (``cpg robustness``, seed 0).
+
+It writes the fixture section of ``--out`` (the other sections are kept). Costs: each
 ``cpg replay`` starts a process with one biped (a new body or ``contact_points`` compiles
 the kernel once, about 2 minutes; cached afterwards); MuJoCo's episodes take well under a
 second each.
@@ -70,12 +76,15 @@ second each.
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
 import sys
 import tempfile
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 if sys.path and Path(sys.path[0]).resolve() == ROOT / "bench":
@@ -98,6 +107,8 @@ from bench.engines import (  # noqa: E402
     write_section,
 )
 from bench.mjcf import V_SAT  # noqa: E402
+from bench.ode_engine import ode_run  # noqa: E402
+from bench.transfer import NOISE_TRIALS, NOISE_VARIANCE, noisy_outputs  # noqa: E402
 
 TEMPLATE = ROOT / "experiments" / "champions" / "fig6_flat_walker.toml"
 JOINTS = ("L hip", "L knee", "L ankle", "R hip", "R knee", "R ankle")
@@ -109,19 +120,31 @@ TOLERANCES = (
     + [("contacts L", 0, "count"), ("contacts R", 0, "count")]
     + [("touch L", 0, "bool"), ("touch R", 0, "bool")]
 )
-# Named readings of our solver: ``--set`` overrides of the champion file.
+# Named readings of our solver: ``--set`` overrides of the champion file. "ode": the
+# [physics] table of experiments/profiles/robust_ode.toml (ODE's reading, docs/physics.md).
+ODE_PROFILE = ROOT / "experiments" / "profiles" / "robust_ode.toml"
+
+
+def _physics_sets(path: Path) -> list[str]:
+    table = tomllib.loads(path.read_text())["physics"]
+    return [f"physics.{k}={json.dumps(v)}" for k, v in table.items()]
+
+
 READINGS = {
     "today": [],
-    "ode": [
+    "ode_contacts": [
         "physics.contact_margin=0.0",
         "physics.speculative_contacts=false",
         "physics.slop=0.0",
         'physics.contact_points="all"',
         'physics.friction_model="box"',
     ],
+    "ode": _physics_sets(ODE_PROFILE),
 }
 PAIRS = [
+    ("ODE", "ODE[here]"),
     ("ODE", "ours[today]"),
+    ("ODE", "ours[ode_contacts]"),
     ("ODE", "ours[ode]"),
     ("ODE", "MuJoCo"),
     ("ours[ode]", "MuJoCo"),
@@ -245,6 +268,7 @@ def run_fixture(args) -> str:
         traces[tr.name], gaits[tr.name] = tr, gait
     p = cfg.physics
     arm0 = build_biped(replace(p, armature=0.0))
+    traces["ODE[here]"] = ode_run(arm0, ode.o, name="ODE[here]")
     for name, mdl, rule in (
         ("MuJoCo", model, "implicit"),
         ("MuJoCo[arm 0]", arm0, "implicit"),
@@ -278,6 +302,7 @@ def run_fixture(args) -> str:
         + ", ".join(f"{k} {t.other_contacts}" for k, t in traces.items())
         + f". ODE's deepest contact: {ode.notes['max_depth_mm']:.1f} mm.",
     ]
+    noise = noise_table(toml, readings, arm0, work) if args.noise else []
     out = [
         "## Fixture: the ODE robust walker in three engines",
         "",
@@ -296,8 +321,52 @@ def run_fixture(args) -> str:
         div,
         "",
         *notes,
+        *noise,
     ]
     return "\n".join(out)
+
+
+def noise_table(toml: Path, readings: list[str], model, work: Path) -> list[str]:
+    """The fixture under node noise: ODE (here) on ``NOISE_TRIALS`` noisy output series
+    (bench/transfer.py's draws), ours under each reading by ``cpg robustness`` (its
+    held-out draws, seed 0, IEEE arithmetic): markdown lines."""
+    from runner.evolution import champions
+
+    cfg, champ, _ = champions.load_champion_file(toml)
+    n = int(round(cfg.fitness.episode / cfg.physics.dt))
+    runs = [ode_run(model, x) for x in noisy_outputs(cfg, champ, n)]
+    ode_whole = sum(t.n_band >= n for t in runs)
+    ode_med = float(np.median([t.n_run * DT for t in runs]))
+    rows = [f"| ODE (here) | {ode_whole} (in the band throughout) | {ode_med:.2f} | |"]
+    for r in readings:
+        c, ch, _ = champions.load_champion_file(toml, READINGS[r])
+        f = work / f"robust-{r}.toml"
+        f.write_text(champions.champion_toml(c, ch, header=f"the fixture under reading {r}"))
+        out = work / f"robust-{r}"
+        cpg = Path(sys.executable).parent / "cpg"
+        subprocess.run(
+            [str(cpg), "robustness", str(f), "--noise", f"{NOISE_VARIANCE:g}", "--trials",
+             str(NOISE_TRIALS), "--seed", "0", "--fast-math", "this", "--threads", "1",
+             "--out", str(out), "--force"],
+            check=True, capture_output=True,
+        )  # fmt: skip
+        (row,) = json.loads((out / "robustness.json").read_text())
+        cls = ", ".join(f"{k} {v}" for k, v in row["classes"].items() if v)
+        rows.append(
+            f"| ours[{r}] | {row['walkers']} walkers ({cls}) | {row['median_duration_s']:.2f} "
+            f"| {row['mean_distance_m']:.2f} |"
+        )
+    return [
+        "",
+        f"Under node noise of variance {NOISE_VARIANCE:g}, {NOISE_TRIALS} replays each (ODE: "
+        "the float64 reference network's outputs under bench/transfer.py's fixed draws, in "
+        "bench/ode_engine.py; ours: `cpg robustness` of the fixture's champion file under the "
+        "reading, seed 0, IEEE arithmetic, classified by our gait classifier):",
+        "",
+        "| engine | whole 8 s | median time in band (s) | mean distance (m) |",
+        "|---|---|---:|---:|",
+        *rows,
+    ]
 
 
 def main(argv=None) -> int:
@@ -309,7 +378,13 @@ def main(argv=None) -> int:
         help="the champion file whose config the fixture's network gets",
     )
     ap.add_argument("--out", default=str(OUT.relative_to(ROOT)))
-    ap.add_argument("--readings", default="today,ode", help=f"of {', '.join(READINGS)}")
+    ap.add_argument(
+        "--readings", default="today,ode_contacts,ode", help=f"of {', '.join(READINGS)}"
+    )
+    ap.add_argument(
+        "--no-noise", dest="noise", action="store_false",
+        help="skip the node-noise table (16 replays per reading and in ODE)",
+    )  # fmt: skip
     args = ap.parse_args(argv)
     out = Path(args.out)
     if not out.is_absolute():

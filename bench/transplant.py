@@ -69,7 +69,10 @@ READINGS = {
     "friction cfm 1e-5": ({"friction_cfm": 1e-5}, {}),
     "pgs 200 sweeps": ({"n_iter": 200}, {}),
     "pgs 2000 sweeps": ({"n_iter": 2000}, {}),
-    "ode contacts + pgs 2000 sweeps": ({**ODE_CONTACT, "n_iter": 2000}, {"contact_points": "all"}),
+    "ode": (  # experiments/profiles/robust_ode.toml's [physics]: all three together
+        {**ODE_CONTACT, "n_iter": 200, "friction_cfm": 1e-5},
+        {"contact_points": "all"},
+    ),
     "ode contacts + friction cfm 1e-5": (
         {**ODE_CONTACT, "friction_cfm": 1e-5},
         {"contact_points": "all"},
