@@ -330,19 +330,25 @@ def mujoco_run(
         if h < band[0] * h0 or h > band[1] * h0:
             ended = "low" if h < band[0] * h0 else "high"
             break
-    tr = Trace(
+    tr = engine_trace(name, com, q, foot_z, contacts, o[:n], ended, other)
+    tr.notes["kv"] = kv
+    return tr
+
+
+def engine_trace(name, com, q, foot_z, contacts, o, ended: str, other: int) -> Trace:
+    """A Trace of an engine's episode from its per-frame lists (``mujoco_run``,
+    ``bench.ode_engine.ode_run``): frames through the one that left the band (if any)."""
+    return Trace(
         name,
         np.array(com),
         np.array(q),
         np.array(foot_z),
         np.array(contacts),
-        np.asarray(o[:n]),
+        np.asarray(o),
         n_band=len(com) - 1 - (ended != "time"),
         ended=ended,
         other_contacts=other,
     )
-    tr.notes["kv"] = kv
-    return tr
 
 
 # ---------------------------------------------------------------------------

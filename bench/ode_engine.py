@@ -462,7 +462,7 @@ def ode_run(
     (notes: "max_depth_mm", "max_sep_mm", the largest hinge-anchor separation).
     ``engine``: more ``OdeBiped`` keywords (contact_erp, contact_cfm, gyroscopic,
     quickstep)."""
-    from bench.engines import BAND, Trace, _feet, servo_rate
+    from bench.engines import BAND, _feet, engine_trace, servo_rate
 
     band = BAND if band is None else band
     sim = OdeBiped(
@@ -500,17 +500,7 @@ def ode_run(
                 break
     finally:
         sim.close()
-    tr = Trace(
-        name,
-        np.array(com),
-        np.array(q),
-        np.array(foot_z),
-        np.array(contacts),
-        np.asarray(o[:n]),
-        n_band=len(com) - 1 - (ended != "time"),
-        ended=ended,
-        other_contacts=other,
-    )
+    tr = engine_trace(name, com, q, foot_z, contacts, o[:n], ended, other)
     tr.notes["max_depth_mm"] = 1e3 * depth
     tr.notes["max_sep_mm"] = 1e3 * sep
     return tr

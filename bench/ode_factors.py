@@ -40,7 +40,7 @@ if sys.path and Path(sys.path[0]).resolve() == ROOT / "bench":
 
 from bench.engines import FIXTURE, OUT, command_line, fixture_champion, write_section  # noqa: E402
 from bench.ode_engine import ode_run  # noqa: E402
-from bench.transfer import NOISE_VARIANCE, TEMPLATE, noisy_outputs  # noqa: E402
+from bench.transfer import NOISE_VARIANCE, TEMPLATE, episode_of, noisy_outputs  # noqa: E402
 
 # key: (what it changes, ode_run keywords: erp and cfm are the world's, engine OdeBiped's)
 FACTORS = {
@@ -92,28 +92,11 @@ def champion_runs(path: Path, factors: dict, trials: int) -> dict:
     from runner.experiments.paper import open_loop_outputs
 
     cfg, champ, _ = load_champion_file(path)
-    p, fit = cfg.physics, cfg.fitness
-    n_steps = int(round(fit.episode / p.dt))
-    model = build_biped(replace(p, armature=0.0))  # ODE has no armature
-    ground = p.ground_profile
-    slope0 = ground.slope_at(0.0)
-    transition = p.transition_x if ground.n_planes > 1 else None
-
-    def height(points):
-        return ground.separation(points)[0]
-
-    common = dict(
-        n_steps=n_steps,
-        slope_deg=p.slope_deg if transition else slope0,
-        transition_x=transition,
-        friction=p.friction,
-        band=(fit.height_lo, fit.height_hi),
-        height=height,
-        height_of=fit.height_of,
-        mapping=cfg.coupling.mapping,
-        gain=cfg.coupling.gain,
-        vmax=cfg.coupling.max_velocity,
-    )
+    model = build_biped(replace(cfg.physics, armature=0.0))  # ODE has no armature
+    common, mapping = episode_of(cfg)
+    common.update(mapping)
+    n_steps = common["n_steps"]
+    p = cfg.physics
     clean = open_loop_outputs(cfg, champ, n_steps)
     noisy = noisy_outputs(cfg, champ, n_steps, trials=trials)
     out = {}

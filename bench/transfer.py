@@ -99,6 +99,29 @@ def noisy_outputs(cfg, champ, n_steps: int, variance=NOISE_VARIANCE, trials=NOIS
     return res.output[:, warm + 1 :]
 
 
+def episode_of(cfg) -> tuple[dict, dict]:
+    """(the episode's keywords of ``mujoco_run`` / ``ode_run`` under ``cfg``: steps,
+    ground, friction, band and the height it is measured by; the mapping's keywords)."""
+    p, fit = cfg.physics, cfg.fitness
+    ground = p.ground_profile
+    transition = p.transition_x if ground.n_planes > 1 else None
+
+    def height(points):
+        return ground.separation(points)[0]
+
+    common = dict(
+        n_steps=int(round(fit.episode / p.dt)),
+        slope_deg=p.slope_deg if transition else ground.slope_at(0.0),
+        transition_x=transition,
+        friction=p.friction,
+        band=(fit.height_lo, fit.height_hi),
+        height=height,
+        height_of=fit.height_of,
+    )
+    c = cfg.coupling
+    return common, dict(mapping=c.mapping, gain=c.gain, vmax=c.max_velocity)
+
+
 def transfer_one(path: Path, work: Path) -> dict:
     """One champion file: our replay's gait and MuJoCo's episode on its outputs."""
     from runner.config.schema_modulation import CoefSchedule
@@ -131,25 +154,9 @@ def transfer_one(path: Path, work: Path) -> dict:
         assert np.array_equal(o_full[: len(o)], o), "the outputs depend on the band"
         o = o_full
     model = build_biped(p)
-    ground = p.ground_profile
-    slope0 = ground.slope_at(0.0)
-    transition = p.transition_x if ground.n_planes > 1 else None
-
-    def height(points):
-        return ground.separation(points)[0]
-
-    common = dict(
-        n_steps=n_steps,
-        slope_deg=p.slope_deg if transition else slope0,
-        transition_x=transition,
-        friction=p.friction,
-        band=(fit.height_lo, fit.height_hi),
-        height=height,
-        height_of=fit.height_of,
-    )
-    mapping = dict(
-        mapping=cfg.coupling.mapping, gain=cfg.coupling.gain, vmax=cfg.coupling.max_velocity
-    )
+    common, mapping = episode_of(cfg)
+    slope0 = p.ground_profile.slope_at(0.0)
+    transition = common["transition_x"]
     fwd = forward_axis(slope0)
     lo, hi = model.joint_limit_lo, model.joint_limit_hi
     # ODE has no armature (bench/ode_engine.py); MuJoCo gets the model's, as ours does.

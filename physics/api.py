@@ -157,8 +157,7 @@ class SimParams:
     (physics/contacts.py); speculative_limits (i32 0/1): limit rows before a stop is
     reached (within LIMIT_MARGIN or one step of it) or only beyond it (physics/solver.py);
     friction_box (i32 0/1): friction rows bounded by mu lambda_n (cone, 0) or by mu dt
-    whatever the normal load (box, 1: ODE without dContactApprox1); friction_comp (the
-    friction rows' impulse compliance, s/kg: ``friction_cfm`` / dt, ODE's CFM of those rows).
+    (box, 1: whatever the load; ODE without dContactApprox1); friction_comp = friction_cfm / dt.
 
     ``values`` holds the settings last set, by ``SimParams.set``'s argument names.
     """
@@ -449,8 +448,7 @@ class BipedSim:
             are contact rows, see physics/contacts.py (ODE's reading: 0.0 and False);
             speculative_limits: limit rows before a stop is reached (ODE: False).
             friction_model: "cone" (|f_t| <= mu f_n) or "box" (|f_t| <= mu, ODE's default).
-            friction_cfm: ODE's CFM of the friction rows (0: rigid; ODE's fixtures: 1e-5),
-            a compliance of friction_cfm / dt on each friction row's impulse.
+            friction_cfm: ODE's CFM of the friction rows (impulse compliance cfm / dt; 0: rigid).
         max_contacts: active contacts per biped; more sets errno 4 for that biped.
 
     All getters return NumPy arrays with the biped index first.
@@ -495,9 +493,8 @@ class BipedSim:
         """Change scalars without recompiling (they are fields); then call reset().
         Keywords: ``SimParams.set``'s (dt, gravity, ground, friction, n_iter, beta, slop,
         cfm, contact_margin, speculative_contacts, speculative_limits, friction_model,
-        friction_cfm);
-        ``slope_deg`` sets one plane, ``ground`` a ``physics.ground.Ground`` or ``Stairs``;
-        None keeps a value."""
+        friction_cfm); ``slope_deg`` sets one plane, ``ground`` a ``physics.ground.Ground``
+        or ``Stairs``; None keeps a value."""
         if slope_deg is not None:
             changes["ground"] = Ground.plane(slope_deg)
         changes = {k: v for k, v in changes.items() if v is not None}
