@@ -79,14 +79,20 @@ def test_reproduces_the_fixture(fixture, mapping, steps):
     assert (tr.contacts[1 : steps + 1] == ode.contacts[1 : steps + 1]).mean() > 0.95
 
 
-def test_friction_compliance_is_what_the_robust_walker_needs():
-    """The finding of bench/ode_factors.py, on the noise-free episode: the fixture walks
-    8 s in ODE as set up, and falls within 3 s when its friction rows are made rigid."""
+@pytest.mark.parametrize(
+    "change",
+    [dict(friction_cfm=1e-10), dict(quickstep=20)],
+    ids=["rigid friction rows", "20 PGS sweeps"],
+)
+def test_what_the_robust_walker_needs_in_ode(change):
+    """The findings of bench/ode_factors.py, on the noise-free episode: the fixture walks
+    8 s in ODE as set up, and falls within 3 s when its friction rows are made rigid or
+    its exact LCP is replaced by 20 sweeps of quickstep (our solver's PGS count)."""
     model = _fixture_model()
     ode = read_ode(FIXTURES / "ode-robust-walker", model)
     assert ode_run(model, ode.o).n_band == len(ode.o)
-    rigid = ode_run(model, ode.o, engine=dict(friction_cfm=1e-10))
-    assert rigid.ended == "low" and rigid.n_band < 300
+    changed = ode_run(model, ode.o, engine=change)
+    assert changed.ended == "low" and changed.n_band < 300
 
 
 @pytest.mark.parametrize("cfm", [1e-4, 1e-3])
