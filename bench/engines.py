@@ -383,10 +383,9 @@ def write_section(out: Path, mode: str, text: str) -> None:
         f"{text}\n\nMeasured {stamp} at {_revision()}, our solver under {arithmetic}; "
         "machine: 2-core CPU, shared.\n\n"
     )
-    body = "".join(
-        SECTION.format(k) + "\n" + sections[k]
-        for k in ("fixture", "transfer", "transplant")
-        if k in sections
+    body = "".join(SECTION.format(k) + "\n" + sections[k] for k in SECTIONS if k in sections)
+    title = (
+        "# Engine parity: ODE, our solver, MuJoCo (bench/parity.py, transfer.py, "
+        "transplant.py, ode_factors.py)"
     )
-    title = "# Engine parity: ODE, our solver, MuJoCo (bench/parity.py, bench/transfer.py)"
     out.write_text(title + "\n\n" + body)

@@ -271,8 +271,9 @@ COMMANDS: tuple[Command, ...] = (
         "Replay every champion of FILE_OR_DIR (a champion file, a directory of them, or a run "
         "directory) --trials times at each perturbation size, each replay under a held-out "
         "draw, under both fast-math settings; write robustness.json, tables/robustness.md and "
-        "figures/robustness.png (runner/measure/robustness_cmd.py).",
-        robustness_cmd.args,
+        "figures/robustness.png (runner/measure/robustness_cmd.py). --set changes each "
+        "champion's config for the replays (e.g. a physics reading).",
+        _with_set(robustness_cmd.args),
         robustness_cmd.cmd,
         "Exit status: 0 done; 1 failed; 2 bad input, nothing written.",
     ),

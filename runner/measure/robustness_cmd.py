@@ -87,19 +87,20 @@ def sizes_of(a: argparse.Namespace) -> list[tuple[str, float]]:
     return out
 
 
-def champions_of(target: Path) -> list[tuple[str, object, object]]:
-    """(name, config, Champion) of every champion of ``target``."""
+def champions_of(target: Path, sets=()) -> list[tuple[str, object, object]]:
+    """(name, config, Champion) of every champion of ``target``, each config changed by the
+    ``--set`` overrides ``sets``."""
     from runner.evolution import champions  # deferred: imports Taichi
 
     if target.is_file():
-        cfg, champ, _ = champions.load_champion_file(target)
+        cfg, champ, _ = champions.load_champion_file(target, sets)
         return [(target.stem, cfg, champ)]
     if not target.is_dir():
         raise BadInput(f"{target}: no such file or directory")
     out = []
     for npz in sorted(target.rglob(saved.CHAMPIONS)):
         run_dir = npz.parent
-        cfg = load_config(run_dir / "config.toml")
+        cfg = load_config(run_dir / "config.toml", sets)
         prefix = "" if run_dir == target else f"{run_dir.relative_to(target)}/"
         for key in saved.champions(run_dir):
             strategy, _, replicate = key.rpartition("_")
@@ -108,7 +109,7 @@ def champions_of(target: Path) -> list[tuple[str, object, object]]:
     if not out:
         for path in sorted(target.glob("*.toml")):
             if f"[{champions.CHAMPION_TABLE}]" in path.read_text():
-                cfg, champ, _ = champions.load_champion_file(path)
+                cfg, champ, _ = champions.load_champion_file(path, sets)
                 out.append((path.stem, cfg, champ))
     if not out:
         raise BadInput(f"{target}: holds no champions.npz and no champion file")
@@ -148,6 +149,8 @@ def measure_other(a: argparse.Namespace, fast_math_here: bool) -> list[dict]:
         argv = [sys.executable, "-m", "runner", "robustness", a.target, "--fast-math", "this",
                 "--trials", str(a.trials), "--seed", str(a.seed), "--threads", str(a.threads),
                 "--rows-json", str(rows_json)]  # fmt: skip
+        for s in a.set:
+            argv += ["--set", s]
         for kind in robustness.KINDS:
             argv += [f"--{kind}", getattr(a, kind)]
         env = dict(os.environ, TI_FAST_MATH="0" if fast_math_here else "1")
@@ -216,7 +219,7 @@ def cmd(a: argparse.Namespace) -> int:
         if a.trials < 1:
             raise BadInput(f"--trials: must be >= 1, got {a.trials}")
         sizes = sizes_of(a)
-        champs = champions_of(target)
+        champs = champions_of(target, a.set)
         out = out_dir(a, target)
         if a.rows_json is None and (out / ROBUSTNESS_JSON).exists() and not a.force:
             raise BadInput(f"{out / ROBUSTNESS_JSON} exists (--force replaces it)")
@@ -236,12 +239,15 @@ def cmd(a: argparse.Namespace) -> int:
     if a.fast_math == "both":
         progress.log("the same replays under the other fast-math setting (a child process)")
         rows += measure_other(a, rows[0]["fast_math"])
+    if a.set:
+        rows = [{**r, "overrides": list(a.set)} for r in rows]
     rundir = RunDir(out)
     rundir.write_json(ROBUSTNESS_JSON, rows)
     rundir.write_csv("tables/robustness.csv", [{k: v for k, v in r.items() if k != "classes"}
                                                for r in rows])  # fmt: skip
-    rundir.write_text("tables/robustness.md", table(rows))
+    text = table(rows) + (f"\nConfig changed by: {', '.join(a.set)}\n" if a.set else "")
+    rundir.write_text("tables/robustness.md", text)
     figure(rundir, rows)
-    print(table(rows), end="")
+    print(text, end="")
     print(f"wrote {out / ROBUSTNESS_JSON}, tables/robustness.md, figures/robustness.png")
     return EXIT_OK

@@ -73,6 +73,22 @@ def test_bad_options_are_one_line_and_exit_2(tmp_path, argv, message):
     assert not out.exists()
 
 
+def test_set_changes_the_replays_config(tmp_path):
+    """--set reaches every replay (here a 0.5 s episode) and is recorded; a bad key is one
+    line naming it, exit 2, nothing written."""
+    out = tmp_path / "rob"
+    status, text, err = _cpg(str(WALKER), "--noise", "1e-4", "--trials", "2", "--fast-math",
+                             "this", "--out", str(out), "--set", "fitness.episode=0.5")  # fmt: skip
+    assert status == 0, err
+    (row,) = json.loads((out / "robustness.json").read_text())
+    assert row["median_duration_s"] <= 0.5 and row["overrides"] == ["fitness.episode=0.5"]
+    assert "Config changed by: fitness.episode=0.5" in text
+    bad = tmp_path / "bad"
+    status, _, err = _cpg(str(WALKER), "--out", str(bad), "--set", "physics.nope=1")
+    assert status == 2 and len(err.strip().splitlines()) == 1 and "physics.nope" in err
+    assert not bad.exists()
+
+
 def test_a_target_without_champions_is_refused(tmp_path):
     status, _, err = _cpg(str(tmp_path), "--out", str(tmp_path / "rob"))
     assert status == 2
