@@ -64,13 +64,15 @@ def func_row_active(state: ti.template(), i_e, r, box):
 
 
 @ti.func
-def func_row_eps(state: ti.template(), i_e, r, friction_comp):
-    """eps_r x row_invd: the compliance of row r as an equality, times row_invd (so that
-    1 / eps_r = row_invd / this; DIRECT_EPS itself when the row has no compliance)."""
-    comp = ti.cast(0.0, F)
-    if state.row_kind[i_e, r] >= ROW_FRICTION:
-        comp = friction_comp
-    return DIRECT_EPS + comp * state.row_invd[i_e, r]
+def func_over_eps(state: ti.template(), i_e, r, num, friction_comp):
+    """num / eps_r, row r taken as an equality of compliance eps_r: num row_invd /
+    DIRECT_EPS, the arithmetic it always had, unless it is a friction row with a
+    compliance (then DIRECT_EPS / row_invd + friction_comp)."""
+    invd = state.row_invd[i_e, r]
+    out = num * invd / DIRECT_EPS
+    if friction_comp != 0.0 and state.row_kind[i_e, r] >= ROW_FRICTION:
+        out = num * invd / (DIRECT_EPS + friction_comp * invd)
+    return out
 
 
 @ti.func
@@ -105,7 +107,7 @@ def func_equality_solve(
             n_active += 1
         elif func_row_active(state, i_e, r, box) == 1:
             n_active += 1
-            w = state.row_invd[i_e, r] / func_row_eps(state, i_e, r, friction_comp)
+            w = func_over_eps(state, i_e, r, 1.0, friction_comp)
             jb = state.row_b[i_e, r]
             for k in range(nd):
                 jb -= (
@@ -168,7 +170,7 @@ def func_direct_solve(
             elif act == ACT_AT_HI:
                 lam = hi
             elif func_row_active(state, i_e, r, box) == 1:
-                lam = gap * state.row_invd[i_e, r] / func_row_eps(state, i_e, r, friction_comp)
+                lam = func_over_eps(state, i_e, r, gap, friction_comp)
             state.row_lam_new[i_e, r] = lam
             new_act = act
             if state.row_kind[i_e, r] == ROW_MOTOR:

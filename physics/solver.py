@@ -238,7 +238,9 @@ def func_finish_free_row(
     d = ti.cast(cfm, F)
     for k in range(nd):
         d += state.row_jac[i_e, r, k] * state.row_w[i_e, r, k]
-    state.row_invd[i_e, r] = 1.0 / (d + comp)
+    state.row_invd[i_e, r] = 1.0 / d
+    if comp != 0.0:  # a branch, so that rigid rows keep their arithmetic under fast math
+        state.row_invd[i_e, r] = 1.0 / (d + comp)
     state.row_kind[i_e, r] = kind
     state.row_slot[i_e, r] = slot
     state.row_lam[i_e, r] = lam0
@@ -357,7 +359,9 @@ def func_pgs(model: ti.template(), state: ti.template(), params: ti.template(), 
             jv = ti.cast(0.0, F)
             for k in ti.static(range(nd)):
                 jv += state.row_jac[i_e, r, k] * v[k]
-            step = (state.row_b[i_e, r] - jv - comp * lam0) * state.row_invd[i_e, r]
+            step = (state.row_b[i_e, r] - jv) * state.row_invd[i_e, r]
+            if comp != 0.0:
+                step = (state.row_b[i_e, r] - jv - comp * lam0) * state.row_invd[i_e, r]
             lam = ti.min(ti.max(lam0 + step, lo), hi)
             dlam = lam - lam0
             for k in ti.static(range(nd)):
