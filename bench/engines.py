@@ -32,6 +32,18 @@ OUT = ROOT / "bench" / "results_parity.md"
 # The ODE fixtures (copies of ../shared/fixtures, bench/fixtures/README.md)
 FIXTURE = ROOT / "bench" / "fixtures" / "ode-robust-walker"
 FIXTURE_KEY = "ode_robust_walker"
+# The champion file whose config the fixtures' networks are replayed in (the walkable reading)
+TEMPLATE = ROOT / "experiments" / "champions" / "fig6_flat_walker.toml"
+# ODE's readings of our solver as [physics] keys (docs/physics.md, "ODE's reading"): its
+# contact detection, and the whole reading, the [physics] table of the robust_ode profile
+ODE_CONTACTS = {
+    "contact_margin": 0.0,
+    "speculative_contacts": False,
+    "slop": 0.0,
+    "contact_points": "all",
+    "friction_model": "box",
+}
+ODE_PROFILE = ROOT / "experiments" / "profiles" / "robust_ode.toml"
 
 DT = 0.01
 N_STEPS = 800
@@ -288,6 +300,7 @@ def mujoco_run(
     "com" or "base" (the base body's own COM)."""
     import mujoco
 
+    height = z_height if height is None else height
     mjm, kv = mujoco_model(
         model, slope_deg=slope_deg, transition_x=transition_x, friction=friction, kv_rule=kv_rule
     )
@@ -300,11 +313,6 @@ def mujoco_run(
     lo, hi = model.joint_limit_lo, model.joint_limit_hi
     feet = [mjm.body(model.body_name[b]).id for b in _feet(model)]
     base = mjm.body(model.body_name[0]).id
-    if height is None:
-
-        def height(points):
-            return np.asarray(points)[..., 2]
-
     n = len(o) if n_steps is None else min(n_steps, len(o))
     com, q, foot_z = [], [], []
     contacts = [np.zeros(2, int)]
@@ -333,6 +341,29 @@ def mujoco_run(
     tr = engine_trace(name, com, q, foot_z, contacts, o[:n], ended, other)
     tr.notes["kv"] = kv
     return tr
+
+
+def ode_reading() -> dict:
+    """ODE's whole reading: the [physics] table of ``ODE_PROFILE``."""
+    return tomllib.loads(ODE_PROFILE.read_text())["physics"]
+
+
+def physics_sets(keys: dict) -> list[str]:
+    """[physics] keys as ``--set`` overrides."""
+    return [f"physics.{k}={json.dumps(v)}" for k, v in keys.items()]
+
+
+def z_height(points) -> np.ndarray:
+    """The default height of a point above flat ground: its z."""
+    return np.asarray(points)[..., 2]
+
+
+def in_band(traces, n_steps: int, dt: float) -> tuple[int, float]:
+    """(episodes of ``traces`` in the band throughout, their median time in band, s)."""
+    return (
+        sum(t.n_band >= n_steps for t in traces),
+        float(np.median([t.n_run * dt for t in traces])),
+    )
 
 
 def engine_trace(name, com, q, foot_z, contacts, o, ended: str, other: int) -> Trace:
@@ -371,8 +402,11 @@ def _revision() -> str:
     return rev + (f" with uncommitted changes in {', '.join(dirty)}" if dirty else "")
 
 
-def write_section(out: Path, mode: str, text: str) -> None:
-    """Write ``text`` as the ``mode`` section of ``out``, keeping the other sections."""
+def write_section(out, mode: str, text: str) -> None:
+    """Write ``text`` as the ``mode`` section of ``out`` (relative: to the project root),
+    keeping the other sections."""
+    out = Path(out)
+    out = out if out.is_absolute() else ROOT / out
     sections = {}
     if out.exists():
         parts = re.split(r"<!-- parity:(\w+) -->\n", out.read_text())

@@ -38,7 +38,6 @@ from functools import cache
 import numpy as np
 
 dReal = ctypes.c_double
-_P = ctypes.c_void_p
 _V3 = dReal * 4  # dVector3: 4 dReals (the fourth is padding)
 _ID = ctypes.c_void_p
 
@@ -81,14 +80,11 @@ class _Mass(ctypes.Structure):
     _fields_ = [("mass", dReal), ("c", _V3), ("I", dReal * 12)]
 
 
-class _Feedback(ctypes.Structure):
-    _fields_ = [("f1", _V3), ("t1", _V3), ("f2", _V3), ("t2", _V3)]
-
-
 # name: (restype, argtypes)
 _R, _I = dReal, ctypes.c_int
 _API = {
     "dInitODE2": (_I, [ctypes.c_uint]),
+    "dGetConfiguration": (ctypes.c_char_p, []),
     "dWorldCreate": (_ID, []),
     "dWorldDestroy": (None, [_ID]),
     "dWorldSetGravity": (None, [_ID, _R, _R, _R]),
@@ -134,7 +130,6 @@ _API = {
     "dJointSetAMotorNumAxes": (None, [_ID, _I]),
     "dJointSetAMotorAxis": (None, [_ID, _I, _I, _R, _R, _R]),
     "dJointSetAMotorParam": (None, [_ID, _I, _R]),
-    "dJointSetFeedback": (None, [_ID, ctypes.POINTER(_Feedback)]),
     "dJointGroupCreate": (_ID, [_I]),
     "dJointGroupEmpty": (None, [_ID]),
     "dJointGroupDestroy": (None, [_ID]),
@@ -156,7 +151,6 @@ def ode_library():
         f = getattr(lib, fn)
         f.restype, f.argtypes = res, args
     lib.dInitODE2(0)
-    lib.dGetConfiguration.restype = ctypes.c_char_p
     if b"ODE_double_precision" not in lib.dGetConfiguration():
         raise RuntimeError(f"{name} is not built in double precision")
     return lib
@@ -216,17 +210,25 @@ class OdeBiped:
         lib = self.lib = ode_library()
         self.model, self.dt = model, dt
         self.max_contacts = max_contacts
-        self.mu = float("inf") if friction >= 1e6 else float(friction)
-        # erp, cfm: the world's, so the joints', the stops' and (unless contact_erp,
-        # contact_cfm: a contact's normal row only, ODE's soft_erp / soft_cfm) the contacts'
-        self.contact_erp, self.contact_cfm = contact_erp, contact_cfm
         self.quickstep = int(quickstep)  # > 0: dWorldQuickStep with that many iterations
+        # erp, cfm: the world's, so the joints', the stops' and (unless contact_erp,
+        # contact_cfm: a contact's normal row only, ODE's soft_erp / soft_cfm) the contacts'.
         # ODE copies the world CFM into a joint's motor and stop rows when it is made; the
         # world CFM at step time goes to the hinges' positional rows and the friction
         # rows. row_cfm: the world CFM after the joints are made (motors and stops keep
         # cfm); motor_cfm, stop_cfm: the AMotors' dParamCFM, the hinges' dParamStopCFM;
         # friction_cfm: the friction rows' (ODE's force-dependent slip, slip1 = slip2).
-        self.friction_cfm = friction_cfm
+        c = self._contact = _Contact()  # every contact's surface; step() sets its geom
+        c.surface.mu = float("inf") if friction >= 1e6 else float(friction)
+        for flag, name, value in (
+            (CONTACT_SOFT_ERP, "soft_erp", contact_erp),
+            (CONTACT_SOFT_CFM, "soft_cfm", contact_cfm),
+            (CONTACT_SLIP1, "slip1", friction_cfm),
+            (CONTACT_SLIP2, "slip2", friction_cfm),
+        ):
+            if value is not None:
+                c.surface.mode |= flag
+                setattr(c.surface, name, value)
         w = self.world = lib.dWorldCreate()
         lib.dWorldSetGravity(w, 0.0, 0.0, -gravity)
         lib.dWorldSetERP(w, erp)
@@ -260,9 +262,7 @@ class OdeBiped:
             axis = rot[c] @ model.joint_axis[j]
             lib.dJointSetHingeAxis(h, *axis)
             lo, hi = float(model.joint_limit_lo[j]), float(model.joint_limit_hi[j])
-            if max(abs(lo), abs(hi)) < 100.0:
-                # ODE refuses a lo stop above the hi stop: set hi first when lo > 0
-                lib.dJointSetHingeParam(h, PARAM_HI_STOP, hi)
+            if max(abs(lo), abs(hi)) < 100.0:  # the model's free hinges have no stops
                 lib.dJointSetHingeParam(h, PARAM_LO_STOP, lo)
                 lib.dJointSetHingeParam(h, PARAM_HI_STOP, hi)
             m = lib.dJointCreateAMotor(w, None)
@@ -286,9 +286,7 @@ class OdeBiped:
         if self.quickstep:
             lib.dWorldSetQuickStepNumIterations(w, self.quickstep)
         self._contacts = (_ContactGeom * max_contacts)()
-        self._feedback = []
         self.geom_body = list(model.geom_body)
-        self.last = {}
 
     def _place(self, base_pos, base_quat, q, create=False):
         lib, m = self.lib, self.model
@@ -381,24 +379,11 @@ class OdeBiped:
 
     def step(self, rates) -> dict:
         """One ``dWorldStep`` with the motors' target rates (rad/s). Returns this step's
-        contacts: {"body": (n,) the model body each point touches, "depth": (n,) m,
-        "force": (n,) N, the normal force of each contact joint after the step}."""
-        lib = self.lib
+        contacts: {"body": (n,) the model body each point touches, "depth": (n,) m}."""
+        lib, c = self.lib, self._contact
         for m, r in zip(self.motors, rates, strict=True):
             lib.dJointSetAMotorParam(m, PARAM_VEL, float(r))
-        bodies, depths, normals, fbs = [], [], [], []
-        c = _Contact()
-        c.surface.mode = 0
-        c.surface.mu = self.mu
-        if self.contact_erp is not None:
-            c.surface.mode |= CONTACT_SOFT_ERP
-            c.surface.soft_erp = self.contact_erp
-        if self.contact_cfm is not None:
-            c.surface.mode |= CONTACT_SOFT_CFM
-            c.surface.soft_cfm = self.contact_cfm
-        if self.friction_cfm is not None:
-            c.surface.mode |= CONTACT_SLIP1 | CONTACT_SLIP2
-            c.surface.slip1 = c.surface.slip2 = self.friction_cfm
+        bodies, depths = [], []
         for g, geom in enumerate(self.geoms):
             for plane in self.planes:
                 n = lib.dCollide(
@@ -408,19 +393,14 @@ class OdeBiped:
                     c.geom = self._contacts[i]
                     j = lib.dJointCreateContact(self.world, self.group, ctypes.byref(c))
                     lib.dJointAttach(j, self.bodies[self.geom_body[g]], None)
-                    fb = _Feedback()
-                    lib.dJointSetFeedback(j, ctypes.byref(fb))
-                    fbs.append(fb)
                     bodies.append(self.geom_body[g])
                     depths.append(self._contacts[i].depth)
-                    normals.append(np.array(self._contacts[i].normal[:3]))
         if self.quickstep:
             lib.dWorldQuickStep(self.world, self.dt)
         else:
             lib.dWorldStep(self.world, self.dt)
-        force = [float(np.dot(fb.f1[:3], n)) for fb, n in zip(fbs, normals, strict=True)]
         lib.dJointGroupEmpty(self.group)
-        return {"body": np.array(bodies, int), "depth": np.array(depths), "force": np.array(force)}
+        return {"body": np.array(bodies, int), "depth": np.array(depths)}
 
     def close(self) -> None:
         if self.world:
@@ -462,7 +442,7 @@ def ode_run(
     (notes: "max_depth_mm", "max_sep_mm", the largest hinge-anchor separation).
     ``engine``: more ``OdeBiped`` keywords (contact_erp, contact_cfm, gyroscopic,
     quickstep)."""
-    from bench.engines import BAND, _feet, engine_trace, servo_rate
+    from bench.engines import BAND, _feet, engine_trace, servo_rate, z_height
 
     band = BAND if band is None else band
     sim = OdeBiped(
@@ -471,11 +451,7 @@ def ode_run(
     )  # fmt: skip
     feet = list(_feet(model))
     lo, hi = model.joint_limit_lo, model.joint_limit_hi
-    if height is None:
-
-        def height(points):
-            return np.asarray(points)[..., 2]
-
+    height = z_height if height is None else height
     n = len(o) if n_steps is None else min(n_steps, len(o))
     com, q, foot_z, contacts = [], [], [], [np.zeros(2, int)]
     other, ended, h0, depth, sep = 0, "time", None, 0.0, 0.0

@@ -32,15 +32,21 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 if sys.path and Path(sys.path[0]).resolve() == ROOT / "bench":
     sys.path[0] = str(ROOT)  # bench/physics.py must not shadow the physics package
 
-from bench.engines import FIXTURE, OUT, command_line, fixture_champion, write_section  # noqa: E402
+from bench.engines import (  # noqa: E402
+    FIXTURE,
+    OUT,
+    TEMPLATE,
+    command_line,
+    fixture_champion,
+    in_band,
+    write_section,
+)
 from bench.ode_engine import ode_run  # noqa: E402
-from bench.transfer import NOISE_VARIANCE, TEMPLATE, episode_of, noisy_outputs  # noqa: E402
+from bench.transfer import NOISE_VARIANCE, episode_of, noisy_outputs  # noqa: E402
 
 # key: (what it changes, ode_run keywords: erp and cfm are the world's, engine OdeBiped's)
 FACTORS = {
@@ -96,7 +102,6 @@ def champion_runs(path: Path, factors: dict, trials: int) -> dict:
     common, mapping = episode_of(cfg)
     common.update(mapping)
     n_steps = common["n_steps"]
-    p = cfg.physics
     clean = open_loop_outputs(cfg, champ, n_steps)
     noisy = noisy_outputs(cfg, champ, n_steps, trials=trials)
     out = {}
@@ -104,11 +109,7 @@ def champion_runs(path: Path, factors: dict, trials: int) -> dict:
         print(f"  {path.name}: {name}", file=sys.stderr, flush=True)
         tr = ode_run(model, clean, **common, **kw)
         runs = [ode_run(model, x, **common, **kw) for x in noisy]
-        out[name] = (
-            tr.n_band >= n_steps,
-            sum(t.n_band >= n_steps for t in runs),
-            float(np.median([t.n_run * p.dt for t in runs])),
-        )
+        out[name] = (tr.n_band >= n_steps, *in_band(runs, n_steps, cfg.physics.dt))
     return out
 
 
@@ -153,10 +154,7 @@ def main(argv=None) -> int:
         lines.append(f"| {factors[name][0]} (`{name}`) | " + " | ".join(cells) + " |")
     text = "\n".join(lines)
     print(text)
-    out = Path(args.out)
-    if not out.is_absolute():
-        out = ROOT / out
-    write_section(out, "ode_factors", text)
+    write_section(args.out, "ode_factors", text)
     return 0
 
 

@@ -84,7 +84,6 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 if sys.path and Path(sys.path[0]).resolve() == ROOT / "bench":
@@ -94,14 +93,19 @@ from bench.engines import (  # noqa: E402
     DT,
     FIXTURE,
     FIXTURE_KEY,
+    ODE_CONTACTS,
     OUT,
+    TEMPLATE,
     Trace,
     command_line,
     cpg_replay,
     fixture_champion,
     follow,
+    in_band,
     mujoco_run,
+    ode_reading,
     ours_trace,
+    physics_sets,
     rate_error,
     read_ode,
     write_section,
@@ -110,7 +114,6 @@ from bench.mjcf import V_SAT  # noqa: E402
 from bench.ode_engine import ode_run  # noqa: E402
 from bench.transfer import NOISE_TRIALS, NOISE_VARIANCE, noisy_outputs  # noqa: E402
 
-TEMPLATE = ROOT / "experiments" / "champions" / "fig6_flat_walker.toml"
 JOINTS = ("L hip", "L knee", "L ankle", "R hip", "R knee", "R ankle")
 # (label, tolerance, unit) per compared quantity; see the module docstring.
 TOLERANCES = (
@@ -120,26 +123,12 @@ TOLERANCES = (
     + [("contacts L", 0, "count"), ("contacts R", 0, "count")]
     + [("touch L", 0, "bool"), ("touch R", 0, "bool")]
 )
-# Named readings of our solver: ``--set`` overrides of the champion file. "ode": the
-# [physics] table of experiments/profiles/robust_ode.toml (ODE's reading, docs/physics.md).
-ODE_PROFILE = ROOT / "experiments" / "profiles" / "robust_ode.toml"
-
-
-def _physics_sets(path: Path) -> list[str]:
-    table = tomllib.loads(path.read_text())["physics"]
-    return [f"physics.{k}={json.dumps(v)}" for k, v in table.items()]
-
-
+# Named readings of our solver: ``--set`` overrides of the champion file (docs/physics.md,
+# "ODE's reading"; "ode": the [physics] table of experiments/profiles/robust_ode.toml).
 READINGS = {
     "today": [],
-    "ode_contacts": [
-        "physics.contact_margin=0.0",
-        "physics.speculative_contacts=false",
-        "physics.slop=0.0",
-        'physics.contact_points="all"',
-        'physics.friction_model="box"',
-    ],
-    "ode": _physics_sets(ODE_PROFILE),
+    "ode_contacts": physics_sets(ODE_CONTACTS),
+    "ode": physics_sets(ode_reading()),
 }
 PAIRS = [
     ("ODE", "ODE[here]"),
@@ -334,20 +323,16 @@ def noise_table(toml: Path, readings: list[str], model, work: Path) -> list[str]
 
     cfg, champ, _ = champions.load_champion_file(toml)
     n = int(round(cfg.fitness.episode / cfg.physics.dt))
-    runs = [ode_run(model, x) for x in noisy_outputs(cfg, champ, n)]
-    ode_whole = sum(t.n_band >= n for t in runs)
-    ode_med = float(np.median([t.n_run * DT for t in runs]))
+    ode_whole, ode_med = in_band([ode_run(model, x) for x in noisy_outputs(cfg, champ, n)], n, DT)
     rows = [f"| ODE (here) | {ode_whole} (in the band throughout) | {ode_med:.2f} | |"]
+    cpg = Path(sys.executable).parent / "cpg"
     for r in readings:
-        c, ch, _ = champions.load_champion_file(toml, READINGS[r])
-        f = work / f"robust-{r}.toml"
-        f.write_text(champions.champion_toml(c, ch, header=f"the fixture under reading {r}"))
         out = work / f"robust-{r}"
-        cpg = Path(sys.executable).parent / "cpg"
+        sets = [a for s in READINGS[r] for a in ("--set", s)]
         subprocess.run(
-            [str(cpg), "robustness", str(f), "--noise", f"{NOISE_VARIANCE:g}", "--trials",
+            [str(cpg), "robustness", str(toml), "--noise", f"{NOISE_VARIANCE:g}", "--trials",
              str(NOISE_TRIALS), "--seed", "0", "--fast-math", "this", "--threads", "1",
-             "--out", str(out), "--force"],
+             "--out", str(out), "--force", *sets],
             check=True, capture_output=True,
         )  # fmt: skip
         (row,) = json.loads((out / "robustness.json").read_text())
@@ -386,12 +371,9 @@ def main(argv=None) -> int:
         help="skip the node-noise table (16 replays per reading and in ODE)",
     )  # fmt: skip
     args = ap.parse_args(argv)
-    out = Path(args.out)
-    if not out.is_absolute():
-        out = ROOT / out
     text = run_fixture(args)
     print(text)
-    write_section(out, "fixture", text)
+    write_section(args.out, "fixture", text)
     return 0
 
 

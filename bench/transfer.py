@@ -50,16 +50,16 @@ if sys.path and Path(sys.path[0]).resolve() == ROOT / "bench":
 
 from bench.engines import (  # noqa: E402
     OUT,
+    TEMPLATE,
     command_line,
     cpg_replay,
     fixture_champion,
     follow,
+    in_band,
     mujoco_run,
     write_section,
 )
 from bench.ode_engine import ode_run  # noqa: E402
-
-TEMPLATE = ROOT / "experiments" / "champions" / "fig6_flat_walker.toml"
 
 
 def open_loop(cfg) -> str | None:
@@ -166,7 +166,6 @@ def transfer_one(path: Path, work: Path) -> dict:
         row[engine] = {
             "duration_s": tr.n_run * p.dt,
             "distance_m": tr.distance(fwd),
-            "whole": tr.n_band >= n_steps,
             "ended": tr.ended,
             "follow": float(follow(tr, lo, hi, **mapping).mean()) if tr.n_band else 0.0,
         }
@@ -179,8 +178,7 @@ def transfer_one(path: Path, work: Path) -> dict:
         noisy = [
             ode_run(ode_model, x, **common, **mapping) for x in noisy_outputs(cfg, champ, n_steps)
         ]
-        row["ode"]["noisy"] = sum(t.n_band >= n_steps for t in noisy)
-        row["ode"]["noisy_median_s"] = float(np.median([t.n_run * p.dt for t in noisy]))
+        row["ode"]["noisy"], row["ode"]["noisy_median_s"] = in_band(noisy, n_steps, p.dt)
     row["o_steps"], row["n_steps"] = len(o), n_steps
     row["setting"] = (
         f"{p.biped}, {cfg.coupling.mapping}, "
@@ -261,12 +259,9 @@ def main(argv=None) -> int:
         f"{TEMPLATE.relative_to(ROOT)}'s config, as the first row",
     )
     args = ap.parse_args(argv)
-    out = Path(args.out)
-    if not out.is_absolute():
-        out = ROOT / out
     text = run_transfer(args)
     print(text)
-    write_section(out, "transfer", text)
+    write_section(args.out, "transfer", text)
     return 0
 
 

@@ -17,12 +17,12 @@ per step (all 800 steps in one batch), given the same motor rates, and stepped o
 one-step error of each quantity is ours after the step minus ODE's after its step k.
 
 Errors are reported per class of step, by the contacts ODE made in it (none, one foot,
-both feet), for each reading of our solver (``READINGS``: one ``BipedSim``/``build_model``
-setting changed at a time from today's defaults, at armature 0 as in ODE, then ODE's
-contact reading combined). The reading that removes the error in the class where it is
-large names the mechanism. The airborne class is the check on the transplant itself:
-with no contact, both engines integrate the same rigid-body equations and the error must
-be small.
+both feet), for each reading of our solver (``READINGS``: one ``[physics]`` key
+changed at a time from the template's, at armature 0 as in ODE, then ODE's contact
+reading and its whole reading combined; the solver built as the evaluator builds it).
+The reading that removes the error in the class where it is large names the mechanism.
+The airborne class is the check on the transplant itself: with no contact, both engines
+integrate the same rigid-body equations and the error must be small.
 
 It writes the transplant section of ``--out`` (the other sections are kept).
 """
@@ -41,9 +41,12 @@ if sys.path and Path(sys.path[0]).resolve() == ROOT / "bench":
 
 from bench.engines import (  # noqa: E402
     FIXTURE,
+    ODE_CONTACTS,
     OUT,
+    TEMPLATE,
     _feet,
     command_line,
+    ode_reading,
     read_ode,
     servo_rate,
     write_section,
@@ -51,36 +54,24 @@ from bench.engines import (  # noqa: E402
 from bench.ode_engine import OdeBiped  # noqa: E402
 from physics.model import quat_to_mat  # noqa: E402
 
-TEMPLATE = ROOT / "experiments" / "champions" / "fig6_flat_walker.toml"
-
-# name: (BipedSim keywords, build_model keywords), each from today's defaults at armature 0
-ODE_CONTACT = dict(contact_margin=0.0, speculative_contacts=False, slop=0.0, friction_model="box")
+# name: [physics] keys changed from the template's, at armature 0 (as ODE) unless named
 READINGS = {
-    "today": ({}, {}),
-    "armature 0.01": ({}, {"joint_armature": 0.01}),
-    "margin 0": ({"contact_margin": 0.0}, {}),
-    "no look-ahead": ({"speculative_contacts": False}, {}),
-    "slop 0": ({"slop": 0.0}, {}),
-    "box friction": ({"friction_model": "box"}, {}),
-    "no limit look-ahead": ({"speculative_limits": False}, {}),
-    "cfm 1e-5": ({"cfm": 1e-5}, {}),
-    "all points": ({}, {"contact_points": "all"}),
-    "ode contacts": (ODE_CONTACT, {"contact_points": "all"}),
-    "friction cfm 1e-5": ({"friction_cfm": 1e-5}, {}),
-    "pgs 200 sweeps": ({"n_iter": 200}, {}),
-    "pgs 2000 sweeps": ({"n_iter": 2000}, {}),
-    "ode": (  # experiments/profiles/robust_ode.toml's [physics]: all three together
-        {**ODE_CONTACT, "n_iter": 200, "friction_cfm": 1e-5},
-        {"contact_points": "all"},
-    ),
-    "ode contacts + friction cfm 1e-5": (
-        {**ODE_CONTACT, "friction_cfm": 1e-5},
-        {"contact_points": "all"},
-    ),
-    "ode contacts + limits": (
-        {**ODE_CONTACT, "speculative_limits": False, "cfm": 1e-5},
-        {"contact_points": "all"},
-    ),
+    "today": {},
+    "armature 0.01": {"armature": 0.01},
+    "margin 0": {"contact_margin": 0.0},
+    "no look-ahead": {"speculative_contacts": False},
+    "slop 0": {"slop": 0.0},
+    "box friction": {"friction_model": "box"},
+    "no limit look-ahead": {"speculative_limits": False},
+    "cfm 1e-5": {"cfm": 1e-5},
+    "all points": {"contact_points": "all"},
+    "ode contacts": ODE_CONTACTS,
+    "friction cfm 1e-5": {"friction_cfm": 1e-5},
+    "pgs 200 sweeps": {"iterations": 200},
+    "pgs 2000 sweeps": {"iterations": 2000},
+    "ode": ode_reading(),  # experiments/profiles/robust_ode.toml's [physics]: all three
+    "ode contacts + friction cfm 1e-5": {**ODE_CONTACTS, "friction_cfm": 1e-5},
+    "ode contacts + limits": {**ODE_CONTACTS, "speculative_limits": False, "cfm": 1e-5},
 }
 CLASSES = ("airborne", "one foot", "both feet")
 
@@ -123,46 +114,34 @@ def reduced(model, st) -> tuple:
     return origin, quat, st["q"], np.concatenate([v, omega, st["qd"]])
 
 
-def transplant(model, walk, sim_kw: dict) -> dict:
-    """Our solver stepped once from each of ODE's pre-step states: one-step errors
-    {"qd": (T, nj) rad/s, "q": (T, nj) rad, "com": (T, 3) m, "vel": (T, 3) m/s of the trunk
-    COM}."""
+def transplant(physics_cfg, walk) -> dict:
+    """Our solver under the ``[physics]`` table ``physics_cfg`` stepped once from each of
+    ODE's pre-step states: one-step errors {"qd": (T, nj) rad/s, "vel": (T, 3) m/s of the
+    trunk COM} and the error codes."""
     from physics.api import BipedSim
+    from runner.evolution.evaluator import Evaluator, build_biped
 
+    model = build_biped(physics_cfg)
     states = [reduced(model, st) for st in walk["before"]]
     n = len(states)
-    sim = BipedSim(model, n, dt=0.01, **sim_kw)
+    sim = BipedSim(model, n, **Evaluator._sim_values(physics_cfg))
     pos, quat, q, qvel = (np.array([s[i] for s in states]) for i in range(4))
     sim.reset(base_pos=pos, base_quat=quat, joint_q=q, qvel=qvel)
     sim.set_motors(walk["rates"], max_torque=np.broadcast_to(model.joint_max_torque, q.shape))
     sim.step(1)
     after = walk["after"]
     ode_qd = np.array([a["qd"] for a in after])
-    ode_q = np.array([a["q"] for a in after])
-    ode_com = np.array([model.body_mass @ a["com"] / model.body_mass.sum() for a in after])
     ode_vel = np.array([a["vel"][0] for a in after])
     bp, bq = sim.base_pose()
     trunk_com = bp + np.einsum("nij,j->ni", np.array([quat_to_mat(x) for x in bq]),
                                model.body_com[0])  # fmt: skip
     qv = sim.qvel()
     trunk_vel = qv[:, :3] + np.cross(qv[:, 3:6], trunk_com - bp)
-    errno = sim.errno()
-    return {
-        "qd": sim.joint_vel() - ode_qd,
-        "q": sim.joint_q() - ode_q,
-        "com": sim.com() - ode_com,
-        "vel": trunk_vel - ode_vel,
-        "errno": errno,
-    }
-
-
-def _classes(feet) -> np.ndarray:
-    touching = (np.asarray(feet) > 0).sum(1)
-    return touching  # 0 airborne, 1 one foot, 2 both feet
+    return {"qd": sim.joint_vel() - ode_qd, "vel": trunk_vel - ode_vel, "errno": sim.errno()}
 
 
 def table(results: dict, walk) -> str:
-    cls = _classes(walk["feet"])
+    cls = (walk["feet"] > 0).sum(1)  # 0 airborne, 1 one foot, 2 both feet
     counts = [int((cls == c).sum()) for c in range(3)]
     head = " | ".join(f"{name} ({counts[c]} steps)" for c, name in enumerate(CLASSES))
     lines = [
@@ -175,10 +154,7 @@ def table(results: dict, walk) -> str:
     ]
     for name, r in results.items():
         cells = []
-        for key, scale in (("qd", 1.0), ("vel", 1e3)):
-            e = np.abs(r[key]) * scale
-            if key == "vel":
-                e = np.linalg.norm(r[key], axis=1) * scale
+        for e in (np.abs(r["qd"]), 1e3 * np.linalg.norm(r["vel"], axis=1)):
             for c in range(3):
                 x = e[cls == c].ravel()
                 cells.append(f"{np.median(x):.3g} ({np.percentile(x, 95):.3g})" if len(x) else "-")
@@ -206,11 +182,8 @@ def run(args) -> str:
     walk = ode_walk(model, ode.o, lo=lo, hi=hi)
     results = {}
     for name in names:
-        sim_kw, model_kw = READINGS[name]
-        mdl = build_biped(replace(p, **_physics_keys(model_kw))) if model_kw else model
-        kw = {"friction": p.friction, **sim_kw}
         print(f"transplant: {name} ...", file=sys.stderr, flush=True)
-        results[name] = transplant(mdl, walk, kw)
+        results[name] = transplant(replace(p, **READINGS[name]), walk)
     n = len(walk["before"])
     text = [
         "## Transplant: ODE's state, one step of ours",
@@ -229,12 +202,6 @@ def run(args) -> str:
     return "\n".join(text)
 
 
-def _physics_keys(model_kw: dict) -> dict:
-    """build_model keywords as [physics] config keys (build_biped reads the config)."""
-    names = {"joint_armature": "armature", "contact_points": "contact_points"}
-    return {names[k]: v for k, v in model_kw.items()}
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fixture", default=str(FIXTURE))
@@ -243,12 +210,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(OUT.relative_to(ROOT)))
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args(argv)
-    out = Path(args.out)
-    if not out.is_absolute():
-        out = ROOT / out
     text = run(args)
     print(text)
-    write_section(out, "transplant", text)
+    write_section(args.out, "transplant", text)
     return 0
 
 
