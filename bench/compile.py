@@ -10,10 +10,14 @@ compiles (cold), the second loads what the first wrote (warm). A row reports:
   complete: all survive the whole episode) or ``--n`` random networks (chain), warm;
 - ``fitness_sha``: SHA-256 of those networks' fitness bits (equal rows compute the same).
 
+An option set is applied on top of what ``cpg`` compiles with
+(``runner.taichi_env.compile_options``: IEEE arithmetic unless ``TI_FAST_MATH=1``, no
+advanced IR optimisation); ``fast_math`` and ``adv`` turn those on.
+
 Usage::
 
     python bench/compile.py                       # simple biped, every option set
-    python bench/compile.py --bodies simple,chain --options default,no_adv --n 100
+    python bench/compile.py --bodies simple,chain --options default,adv --n 100
 
 The chain body is the tests' (``tests/bodies.py``). Results: ``bench/RESULTS.md``.
 """
@@ -35,16 +39,14 @@ ROOT = Path(__file__).resolve().parents[1]
 if sys.path and Path(sys.path[0]).resolve() == ROOT / "bench":
     sys.path[0] = str(ROOT)  # bench/physics.py must not shadow the physics package
 
-OPTIONS = {
+OPTIONS = {  # on top of what cpg compiles with (runner.taichi_env.compile_options)
     "default": {},
-    "no_adv": {"advanced_optimization": False},
-    "llvm_o1": {"opt_level": 1},
-    "no_adv_llvm_o1": {"advanced_optimization": False, "opt_level": 1},
-    "no_cfg_opt": {"cfg_optimization": False},
+    "fast_math": {"fast_math": True},
+    "adv": {"advanced_optimization": True},  # Taichi's default, cpg's until issue 22
+    "adv_no_cfg_opt": {"advanced_optimization": True, "cfg_optimization": False},
     "llvm_o0": {"opt_level": 0},
     "no_loop_cache": {"cache_loop_invariant_global_vars": False},
     "one_compile_thread": {"num_compile_threads": 1},
-    "no_fast_math": {"fast_math": False},
 }
 CHAMPIONS = {  # bodies whose speed batch is a committed walker, tiled
     "simple": ROOT / "experiments" / "champions" / "fig6_flat_walker.toml",
@@ -62,9 +64,12 @@ def _child(body: str, option: str, cache: str, n: int, threads: int) -> dict:
     import numpy as np
     import taichi as ti
 
+    from runner.taichi_env import compile_options
+
+    options = {**compile_options(), **OPTIONS[option]}
     ti.init(arch=ti.cpu, offline_cache=True, offline_cache_file_path=cache,
             cpu_max_num_threads=threads, default_fp=ti.f32, log_level=ti.WARN,
-            **OPTIONS[option])  # fmt: skip
+            **options)  # fmt: skip
     import tests.bodies  # noqa: F401 (the chain body)
     from runner.config.schema import load_config
     from runner.evolution.champions import load_champion_file

@@ -1,15 +1,23 @@
-"""Where the step kernel's compile time goes: one kernel per stage of
-``physics.solver.func_step``, each compiled cold, for the simple biped.
+"""Where the step kernel's compile and run time go: one kernel per stage of
+``physics.solver.func_step``, for the simple biped.
 
-A row: the stage and its cold compile (the first launch less the second). The stages sum
-to about the whole step's compile (its own row), since the step inlines each once. One
-process, 1 thread, the offline cache off, default options.
+Compile: a row is a stage and its cold compile (the first launch less the second). The
+stages sum to about the whole step's compile (its own row), since the step inlines each
+once. One process, 1 thread, the offline cache off, the options ``cpg`` compiles with
+(``runner.taichi_env.compile_options``).
 
-    python bench/compile_parts.py
+Run time (issue 22's profile per stage): ``--n`` bipeds, after ``--warm`` fused steps of
+the throughput workload (``bench/harness.py``), are stepped ``--steps`` times stage by
+stage, each stage its own kernel launch between two ``ti.sync``; then the same steps by
+the fused step kernel. Twice: flailing (the workload) and standing (motors holding zero
+rate). The empty launch is the overhead in each stage's figure.
 
-Results: bench/RESULTS.md ("Compile").
+    python bench/compile_parts.py [--n 1000] [--no-compile]
+
+Results: bench/RESULTS.md ("Compile", "Where the step's run time goes").
 """
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -53,39 +61,128 @@ def _kernels(ti):
             v[k] = state.qvel[i_e, k]
         solver.func_integrate(model, state, params, i_e, v)
 
+    @ti.func
+    def solve_constraints(model: ti.template(), state: ti.template(), params: ti.template(), i_e):
+        v = solver.func_solve_constraints(model, state, params, i_e)
+        for k in ti.static(range(model.n_dofs)):  # for the integrate stage, as func_step
+            state.qvel[i_e, k] = v[k]
+
     stages = {
         "forward_kinematics": forward_kinematics,
         "body_twists": body_twists,
         "contacts": contacts.func_contacts,
         "mass_matrix": mass_matrix,
         "bias_forces": bias_forces,
-        "solve_constraints": solver.func_solve_constraints,
+        "solve_constraints": solve_constraints,
         "integrate": integrate,
         "whole step": solver.func_step,
     }
     return {name: make(f) for name, f in stages.items()}
 
 
-def main() -> int:
+def _profile(ti, kernels, model, n: int, warm: int, steps: int, standing: bool, sweeps) -> dict:
+    """Seconds per launch of each stage kernel (ti.sync around each), stepping ``steps``
+    times stage by stage after ``warm`` fused steps of the throughput workload (or, with
+    ``standing``, motors holding zero rate from the standing pose); then the same steps
+    by the fused step kernel from the same start, also at each PGS sweep count of
+    ``sweeps``. And the launch of an empty kernel."""
+    from bench.harness import Ours, Workload
+    from physics.api import FRICTION_MAX
+    from physics.settings import DEFAULT_ITERATIONS
+
+    ours = Ours(model, n, friction=FRICTION_MAX)
+    work = Workload(model, n, seed=0, amp_scale=0.0 if standing else 1.0)
+    stages = [k for k in kernels if k != "whole step"]
+    sim = ours.sim
+
+    @ti.kernel
+    def empty(state: ti.template()):
+        for i_e in range(state.n_envs):
+            state.joint_torque[i_e, 0] += 0.0
+
+    def start():
+        ours.reset(*model.standing_pose())
+        ours.run_episode(work, warm)  # the fused step, whose compile is not measured here
+
+    def timed(kernel_names) -> dict:
+        spent = dict.fromkeys(kernel_names, 0.0)
+        for t in range(steps):
+            sim.set_motors(work.targets(1, t0=warm + t)[:, 0, :])
+            for name in kernel_names:
+                kernel = empty if name == "empty launch" else kernels[name]
+                ti.sync()
+                t0 = time.perf_counter()
+                if name == "empty launch":
+                    kernel(sim.state)
+                else:
+                    kernel(sim.model, sim.state, sim.params)
+                ti.sync()
+                spent[name] += time.perf_counter() - t0
+        return {k: v / steps for k, v in spent.items()}
+
+    start()
+    timed(["empty launch", *kernels])  # compile every kernel outside the timing
+    start()
+    per_stage = timed(["empty launch", *stages])
+    start()
+    per_stage.update(timed(["whole step"]))
+    for n_iter in sweeps:  # the whole step again at other PGS sweep counts
+        sim.configure(n_iter=n_iter)
+        start()
+        per_stage[f"whole step, {n_iter} PGS sweeps"] = timed(["whole step"])["whole step"]
+    sim.configure(n_iter=DEFAULT_ITERATIONS)
+    return per_stage
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=1000, help="bipeds in the run-time profile")
+    ap.add_argument("--warm", type=int, default=100, help="fused workload steps before it")
+    ap.add_argument("--steps", type=int, default=50, help="steps profiled")
+    ap.add_argument("--sweeps", default="0,10,40", help="PGS sweep counts for the whole step")
+    ap.add_argument("--no-compile", action="store_true", help="the run-time tables only")
+    a = ap.parse_args(argv)
     import taichi as ti
 
+    from runner.taichi_env import compile_options
+
     ti.init(arch=ti.cpu, offline_cache=False, cpu_max_num_threads=1, default_fp=ti.f32,
-            log_level=ti.WARN)  # fmt: skip
+            log_level=ti.WARN, **compile_options())  # fmt: skip
     from physics.api import BipedSim
     from physics.model import build_model
 
-    sim = BipedSim(build_model("simple"), 8)
-    print("| stage | cold compile (s) |")
-    print("|---|---:|")
-    for name, kernel in _kernels(ti).items():
-        sim.reset()
-        t0 = time.perf_counter()
-        kernel(sim.model, sim.state, sim.params)
-        first = time.perf_counter() - t0
-        t1 = time.perf_counter()
-        kernel(sim.model, sim.state, sim.params)
-        second = time.perf_counter() - t1
-        print(f"| {name} | {first - second:.1f} |", flush=True)
+    model = build_model("simple")
+    kernels = _kernels(ti)
+    if not a.no_compile:
+        sim = BipedSim(model, 8)
+        print("| stage | cold compile (s) |")
+        print("|---|---:|")
+        for name, kernel in kernels.items():
+            sim.reset()
+            t0 = time.perf_counter()
+            kernel(sim.model, sim.state, sim.params)
+            first = time.perf_counter() - t0
+            t1 = time.perf_counter()
+            kernel(sim.model, sim.state, sim.params)
+            second = time.perf_counter() - t1
+            print(f"| {name} | {first - second:.1f} |", flush=True)
+    for standing in (False, True):
+        what = (
+            "standing, motors holding 0 rad/s" if standing else "flailing (the throughput workload)"
+        )
+        sweeps = [int(x) for x in a.sweeps.split(",") if x]
+        prof = _profile(ti, kernels, model, a.n, a.warm, a.steps, standing, sweeps)
+        whole = prof["whole step"]
+        parts = sum(v for k, v in prof.items() if k in kernels and k != "whole step")
+        print(f"\n{what}: N = {a.n}, steps {a.warm}..{a.warm + a.steps - 1}, 1 thread")
+        print("\n| stage | us per biped-step | share of the stages |")
+        print("|---|---:|---:|")
+        for name, sec in prof.items():
+            share = f"{sec / parts:.0%}" if name in kernels and name != "whole step" else ""
+            print(f"| {name} | {sec / a.n * 1e6:.2f} | {share} |")
+        print(f"| sum of the stages | {parts / a.n * 1e6:.2f} | 100% |")
+        rates = f"whole step {a.n / whole:,.0f}, stages launched apart {a.n / parts:,.0f}"
+        print(f"\nbiped-steps/s: {rates}", flush=True)
     return 0
 
 

@@ -124,11 +124,9 @@ class Ours:
 def init_taichi(threads: int, cache_dir: str | None = None) -> None:
     import taichi as ti
 
-    from runner.taichi_env import fast_math
+    from runner.taichi_env import compile_options
 
-    kwargs = dict(
-        arch=ti.cpu, cpu_max_num_threads=threads, offline_cache=True, fast_math=fast_math()
-    )
+    kwargs = dict(arch=ti.cpu, cpu_max_num_threads=threads, offline_cache=True, **compile_options())
     if cache_dir is not None:
         kwargs["offline_cache_file_path"] = cache_dir
     ti.init(log_level=ti.WARN, **kwargs)

@@ -18,7 +18,7 @@ OFFLINE_CACHE_BYTES = 2**30
 
 def init_taichi(threads: int = 0, quiet: bool = False) -> bool:
     """``ti.init`` on the CPU with the offline kernel cache, f32, IEEE arithmetic unless
-    ``TI_FAST_MATH=1`` (``fast_math``) and warnings only.
+    ``TI_FAST_MATH=1`` (``fast_math``), ``compile_options`` and warnings only.
 
     Args:
         threads: CPU threads for Taichi's parallel loops, 0 = all cores.
@@ -52,11 +52,20 @@ def fast_math() -> bool:
     return os.environ.get("TI_FAST_MATH", "").strip() not in ("", "0")
 
 
+def compile_options() -> dict:
+    """The ``ti.init`` options that decide what a kernel computes and how long it compiles,
+    for ``cpg`` and the benches alike: the arithmetic (``fast_math``) and no advanced IR
+    optimisation. Under IEEE arithmetic Taichi's advanced passes change no bit of a result
+    but are three quarters of the compile: the simple biped's episode kernel compiles in
+    26 s instead of 103 s, at the same speed (issue 22; bench/RESULTS.md, "Compile")."""
+    return {"fast_math": fast_math(), "advanced_optimization": False}
+
+
 def _init(ti, n: int) -> None:
     ti.init(
         arch=ti.cpu,
         cpu_max_num_threads=n,
-        fast_math=fast_math(),
+        **compile_options(),
         offline_cache=True,
         offline_cache_max_size_of_files=OFFLINE_CACHE_BYTES,
         default_fp=ti.f32,
