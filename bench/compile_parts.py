@@ -84,8 +84,8 @@ def _profile(ti, kernels, model, n: int, warm: int, steps: int, standing: bool, 
     """Seconds per launch of each stage kernel (ti.sync around each), stepping ``steps``
     times stage by stage after ``warm`` fused steps of the throughput workload (or, with
     ``standing``, motors holding zero rate from the standing pose); then the same steps
-    by the fused step kernel from the same start, also at each PGS sweep count of
-    ``sweeps``. And the launch of an empty kernel."""
+    by the fused step kernel from the same start, also with the profiled steps at each
+    PGS sweep count of ``sweeps``. And the launch of an empty kernel."""
     from bench.harness import Ours, Workload
     from physics.api import FRICTION_MAX
     from physics.settings import DEFAULT_ITERATIONS
@@ -126,11 +126,11 @@ def _profile(ti, kernels, model, n: int, warm: int, steps: int, standing: bool, 
     per_stage = timed(["empty launch", *stages])
     start()
     per_stage.update(timed(["whole step"]))
-    for n_iter in sweeps:  # the whole step again at other PGS sweep counts
-        sim.configure(n_iter=n_iter)
+    for n_iter in sweeps:  # the same start, then the whole step at another sweep count
         start()
+        sim.params.n_iter[None] = n_iter
         per_stage[f"whole step, {n_iter} PGS sweeps"] = timed(["whole step"])["whole step"]
-    sim.configure(n_iter=DEFAULT_ITERATIONS)
+        sim.params.n_iter[None] = DEFAULT_ITERATIONS
     return per_stage
 
 

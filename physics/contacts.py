@@ -32,7 +32,7 @@ import numpy as np
 import taichi as ti
 
 from physics.ground import KIND_PLANES
-from physics.kinematics import F
+from physics.kinematics import F, func_mat3_vec
 from physics.model import BipedModel, geom_sample_points
 
 N_RIM_POINTS = 8  # per cylinder end: an octagon, at most r (1 - cos 22.5 deg) = 3.8 mm off
@@ -180,7 +180,7 @@ def func_contacts(model: ti.template(), state: ti.template(), params: ti.templat
     for i_k in range(model.n_cand):
         i_b = model.cand_body[i_k]
         rot = state.xrot[i_e, i_b]
-        p = state.xpos[i_e, i_b] + rot @ state.cand_pos[i_e, i_k]
+        p = state.xpos[i_e, i_b] + func_mat3_vec(rot, state.cand_pos[i_e, i_k])
         radius = state.cand_radius[i_e, i_k]
         for slot in range(params.n_surfaces[None]):
             active, normal, to_surface = func_surface(params, p, slot)

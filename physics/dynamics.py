@@ -17,13 +17,13 @@ PGS sweep is; see physics/solver.py). Conventions: physics/kinematics.py.
 
 import taichi as ti
 
-from physics.kinematics import F, vec3
+from physics.kinematics import F, func_mat3_vec, vec3
 
 
 @ti.func
 def func_spatial_inertia_apply(m, h, rot_o, a, u):
     """Force (n, f) = I_O (a, u) for a spatial inertia given by (m, h = m c, rot_o)."""
-    n = rot_o @ a + h.cross(u)
+    n = func_mat3_vec(rot_o, a) + h.cross(u)
     f = m * u - h.cross(a)
     return n, f
 

@@ -41,11 +41,38 @@ def func_skew(a):
 
 
 @ti.func
+def func_mat3_mul(a, b):
+    """a @ b of 3x3 matrices, each entry computed as Taichi's ``@`` does (the same
+    operations in the same order, so the same IEEE bits), but written out: Taichi's own
+    builds its result element by element and takes a quarter of the kernel's build (issue
+    22, the warm start)."""
+    zero = a[0, 0] * b[0, 0] * 0.0
+    return mat3(
+        [
+            [
+                zero + a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
+                for j in ti.static(range(3))
+            ]
+            for i in ti.static(range(3))
+        ]
+    )
+
+
+@ti.func
+def func_mat3_vec(a, v):
+    """a @ v (3x3 by 3), as func_mat3_mul: Taichi's operations, written out."""
+    zero = a[0, 0] * v[0] * 0.0
+    return vec3(
+        [zero + a[i, 0] * v[0] + a[i, 1] * v[1] + a[i, 2] * v[2] for i in ti.static(range(3))]
+    )
+
+
+@ti.func
 def func_axis_angle_mat(a, angle):
     """Rotation by ``angle`` rad about the unit axis ``a`` (Rodrigues)."""
     c, s = ti.cos(angle), ti.sin(angle)
     k = func_skew(a)
-    return ti.Matrix.identity(F, 3) + s * k + (1.0 - c) * (k @ k)
+    return ti.Matrix.identity(F, 3) + s * k + (1.0 - c) * func_mat3_mul(k, k)
 
 
 @ti.func
@@ -91,21 +118,22 @@ def func_forward_kinematics(model: ti.template(), state: ti.template(), i_e):
         par = model.body_parent_f[i_b]
         i_j = i_b - 1
         r_par = state.xrot[i_e, par]
-        rot = (
-            r_par
-            @ model.body_rot[i_b]
-            @ func_axis_angle_mat(model.joint_axis[i_j], state.joint_q[i_e, i_j])
+        rot = func_mat3_mul(
+            func_mat3_mul(r_par, model.body_rot[i_b]),
+            func_axis_angle_mat(model.joint_axis[i_j], state.joint_q[i_e, i_j]),
         )
-        pos = state.xpos[i_e, par] + r_par @ state.body_pos[i_e, i_b]
-        a = rot @ model.joint_axis[i_j]
+        pos = state.xpos[i_e, par] + func_mat3_vec(r_par, state.body_pos[i_e, i_b])
+        a = func_mat3_vec(rot, model.joint_axis[i_j])
         state.dof_a[i_e, nbd + i_j] = a
         state.dof_u[i_e, nbd + i_j] = pos.cross(a)
         state.xrot[i_e, i_b] = rot
         state.xpos[i_e, i_b] = pos
     for i_b in range(model.n_bodies):
         rot = state.xrot[i_e, i_b]
-        state.xcom[i_e, i_b] = state.xpos[i_e, i_b] + rot @ state.body_com[i_e, i_b]
-        state.xinert[i_e, i_b] = rot @ state.body_inertia[i_e, i_b] @ rot.transpose()
+        state.xcom[i_e, i_b] = state.xpos[i_e, i_b] + func_mat3_vec(rot, state.body_com[i_e, i_b])
+        state.xinert[i_e, i_b] = func_mat3_mul(
+            func_mat3_mul(rot, state.body_inertia[i_e, i_b]), rot.transpose()
+        )
     if ti.static(nbd == 6):
         p0 = state.xpos[i_e, 0]
         for k in range(3):

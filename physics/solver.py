@@ -496,6 +496,18 @@ def func_step(model: ti.template(), state: ti.template(), params: ti.template(),
     """
     if state.errno[i_e] == 0:
         func_forward_kinematics(model, state, i_e)
+    func_step_from_kinematics(model, state, params, i_e)
+
+
+@ti.func
+def func_step_from_kinematics(
+    model: ti.template(), state: ti.template(), params: ti.template(), i_e
+):
+    """func_step for a biped whose body frames (func_forward_kinematics) are already those
+    of its current state, as after a step whose caller computed them for its own needs
+    (the runner's episode kernel: the COM): the step without computing them again, the
+    same arithmetic, the same bits."""
+    if state.errno[i_e] == 0:
         func_body_twists(model, state, i_e)
         func_contacts(model, state, params, i_e)
         if state.errno[i_e] == 0:

@@ -8,7 +8,9 @@ One thread owns one biped (``i_e``) for its whole episode:
 2. then up to ``n_steps`` times: ``ctrnn.net_steps`` calls of ``ctrnn.kernels.func_step``
    (one by default: one network step per physics step) -> joint commands
    (``func_joint_command``: velocity motor, servo or torsional spring; one neuron per
-   joint, neuron order = joint order) -> ``physics.solver.func_step`` -> fitness update:
+   joint, neuron order = joint order) -> the physics step
+   (``physics.solver.func_step_from_kinematics``: the body frames are computed once per
+   step, after it, for the COM) -> fitness update:
    the height along the ground normal of the centre of mass (COM; or, ``fitness.height_of
    = "base"``, of the base body's own COM) is checked against [height_lo, height_hi]
    times its initial value and, while inside, the forward displacement of the COM along
@@ -39,7 +41,7 @@ from ctrnn import kernels as ctrnn_kernels
 from ctrnn.settings import RULE_CODES
 from physics.contacts import func_ground_separation
 from physics.kinematics import func_forward_kinematics
-from physics.solver import func_step as physics_step
+from physics.solver import func_step_from_kinematics as physics_step
 from runner.config.schema import steps
 from runner.config.schema_modulation import MAX_KNOTS
 from runner.config.schema_sensors import MAX_SENSORS, SENSORS
@@ -419,12 +421,15 @@ def kernel_episode(
         distance = episode.distance[i_e]
         ended = episode.ended[i_e]
         n_done = episode.steps[i_e]
+        # The body frames are those of the current state here and after every step below
+        # (the warm-up and each step compute them for the COM), so the physics step does
+        # not compute them again, and the sensors read the COM carried over.
+        com = func_com(model, state, i_e)
         for t in range(t_begin, t_end):
             if ended != END_TIME:
                 break
             coef, segment = func_coef_at(settings, ti.cast(t, ti.f32))
             if sensing != 0:
-                com = func_com(model, state, i_e)
                 sensed, slope = func_sensors(model, state, params, i_e, com, settings)
                 for i_n in ti.static(range(net.n_neurons)):
                     inp[i_n] = 0.0
