@@ -9,8 +9,9 @@ import pytest
 import taichi as ti
 
 from physics.api import BipedSim
+from physics.kinematics import func_forward_kinematics
 from physics.model import build_model
-from physics.solver import func_step
+from physics.solver import func_step_from_kinematics
 from tests import warm
 
 _N_BATCH = 8  # bipeds of the session's shared sim (tests/conftest.py); slow run: 10,000
@@ -146,15 +147,20 @@ def test_random_driving_10000(kind):
 def kernel_episode(
     model: ti.template(), state: ti.template(), params: ti.template(), targets: ti.types.ndarray()
 ):
-    """What runner/ does: per biped, a controller writes motor targets, then the step.
+    """What runner/ does: per biped, a controller writes motor targets, then the step,
+    then the body frames for its COM check, which the next step takes as they are
+    (``func_step_from_kinematics``: a refactoring that keeps the arithmetic, so the bits
+    of ``func_step``, which computes them itself, as ``BipedSim.step`` does).
 
     targets: (n_steps, n_envs, n_joints) rad/s (a stand-in for the CTRNN's outputs).
     """
     for i_e in range(state.n_envs):
+        func_forward_kinematics(model, state, i_e)
         for t in range(targets.shape[0]):
             for i_j in range(model.n_joints):
                 state.joint_target_vel[i_e, i_j] = targets[t, i_e, i_j]
-            func_step(model, state, params, i_e)
+            func_step_from_kinematics(model, state, params, i_e)
+            func_forward_kinematics(model, state, i_e)
 
 
 def _fused_and_host(sim) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
