@@ -89,6 +89,7 @@ def _profile(ti, kernels, model, n: int, warm: int, steps: int, standing: bool, 
     from bench.harness import Ours, Workload
     from physics.api import FRICTION_MAX
     from physics.settings import DEFAULT_ITERATIONS
+    from physics.solver import MODE_HOLD
 
     ours = Ours(model, n, friction=FRICTION_MAX)
     work = Workload(model, n, seed=0, amp_scale=0.0 if standing else 1.0)
@@ -104,8 +105,11 @@ def _profile(ti, kernels, model, n: int, warm: int, steps: int, standing: bool, 
         ours.reset(*model.standing_pose())
         ours.run_episode(work, warm)  # the fused step, whose compile is not measured here
 
+    census = {"contacts": 0.0, "saturated": 0.0}
+
     def timed(kernel_names) -> dict:
         spent = dict.fromkeys(kernel_names, 0.0)
+        census.update(contacts=0.0, saturated=0.0)
         for t in range(steps):
             sim.set_motors(work.targets(1, t0=warm + t)[:, 0, :])
             for name in kernel_names:
@@ -118,6 +122,11 @@ def _profile(ti, kernels, model, n: int, warm: int, steps: int, standing: bool, 
                     kernel(sim.model, sim.state, sim.params)
                 ti.sync()
                 spent[name] += time.perf_counter() - t0
+            # after the step: its contacts, and whether a motor is saturated or off (the
+            # step was then solved by PGS, not the direct solve)
+            census["contacts"] += sim.state.n_contacts.to_numpy().mean() / steps
+            modes = sim.state.motor_mode.to_numpy()
+            census["saturated"] += (modes != MODE_HOLD).any(axis=1).mean() / steps
         return {k: v / steps for k, v in spent.items()}
 
     start()
@@ -126,6 +135,7 @@ def _profile(ti, kernels, model, n: int, warm: int, steps: int, standing: bool, 
     per_stage = timed(["empty launch", *stages])
     start()
     per_stage.update(timed(["whole step"]))
+    per_stage.update({f"census: {k}": v for k, v in census.items()})
     for n_iter in sweeps:  # the same start, then the whole step at another sweep count
         start()
         sim.params.n_iter[None] = n_iter
@@ -177,10 +187,15 @@ def main(argv=None) -> int:
         print(f"\n{what}: N = {a.n}, steps {a.warm}..{a.warm + a.steps - 1}, 1 thread")
         print("\n| stage | us per biped-step | share of the stages |")
         print("|---|---:|---:|")
+        census = {k: prof.pop(k) for k in list(prof) if k.startswith("census: ")}
         for name, sec in prof.items():
             share = f"{sec / parts:.0%}" if name in kernels and name != "whole step" else ""
             print(f"| {name} | {sec / a.n * 1e6:.2f} | {share} |")
         print(f"| sum of the stages | {parts / a.n * 1e6:.2f} | 100% |")
+        print(
+            f"\nafter a fused step: {census['census: contacts']:.1f} contacts per biped; "
+            f"{census['census: saturated']:.0%} of the bipeds with a motor saturated or off"
+        )
         rates = f"whole step {a.n / whole:,.0f}, stages launched apart {a.n / parts:,.0f}"
         print(f"\nbiped-steps/s: {rates}", flush=True)
     return 0
