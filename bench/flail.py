@@ -14,6 +14,7 @@ error) or not (a detection miss), under solver settings given as ``--set NAME=VA
 (``physics.api.BipedSim`` arguments)::
 
     python bench/flail.py --n 200 --set n_iter=100
+    python bench/flail.py --n 200 --substeps 4     # each step of 0.01 s as 4 of 2.5 ms
 """
 
 import argparse
@@ -27,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if sys.path and Path(sys.path[0]).resolve() == ROOT / "bench":
     sys.path[0] = str(ROOT)  # bench/physics.py must not shadow the physics package
 
-from bench.harness import Ours, Workload, init_taichi  # noqa: E402
+from bench.harness import DT, Ours, Workload, init_taichi  # noqa: E402
 from bench.mjcf import build_mujoco, standing_qpos  # noqa: E402
 from physics.model import build_model  # noqa: E402
 
@@ -51,11 +52,15 @@ def _summary(pen: np.ndarray, over: np.ndarray) -> dict:
     }
 
 
-def _ours(model, work: Workload, n_envs: int, n_steps: int, friction, **sim_kw) -> dict:
+def _ours(
+    model, work: Workload, n_envs: int, n_steps: int, friction, substeps: int = 1, **sim_kw
+) -> dict:
     """Ours under ``work``, read after every step: the summary, the error codes, and for
     every biped-step deeper than ``PEN_LIMIT_M`` whether its deepest point had a contact
-    row in that step (``sim_kw``: more ``physics.api.BipedSim`` arguments)."""
-    ours = Ours(model, n_envs, friction=friction, **sim_kw)
+    row in that step (``sim_kw``: more ``physics.api.BipedSim`` arguments). With
+    ``substeps`` k, each step of DT is k steps of DT / k under the same targets (the
+    sub-step cure's cost is k), read after every one."""
+    ours = Ours(model, n_envs, friction=friction, dt=DT / substeps, **sim_kw)
     ours.reset(*model.standing_pose())
     sim = ours.sim
     cb, cp = sim.model.cand_body.to_numpy(), sim.model.cand_pos.to_numpy()
@@ -74,7 +79,7 @@ def _ours(model, work: Workload, n_envs: int, n_steps: int, friction, **sim_kw) 
         pen_max[:] = np.maximum(pen_max, pen.max(1))
         over_max[:] = np.maximum(over_max, _overshoot(sim.joint_q(), lo, hi))
 
-    ours.run(work.targets(n_steps), probe=probe)
+    ours.run(np.repeat(work.targets(n_steps), substeps, axis=1), probe=probe)
     out = _summary(pen_max, over_max)
     err = ours.errors()
     codes, counts = np.unique(err[err != 0], return_counts=True)
@@ -124,14 +129,14 @@ def worker_flail(args) -> dict:
     return out
 
 
-def diagnose(n_envs: int, n_steps: int, seed: int = 0, **sim_kw) -> dict:
+def diagnose(n_envs: int, n_steps: int, seed: int = 0, substeps: int = 1, **sim_kw) -> dict:
     """Ours alone under the flailing workload (see the module docstring)."""
     from physics.api import FRICTION_MAX
 
     model = build_model("simple")
     work = Workload(model, n_envs, seed=seed)
-    out = _ours(model, work, n_envs, n_steps, FRICTION_MAX, **sim_kw)
-    return {"sim": sim_kw, "n_envs": n_envs, "steps": n_steps, **out}
+    out = _ours(model, work, n_envs, n_steps, FRICTION_MAX, substeps, **sim_kw)
+    return {"sim": sim_kw, "substeps": substeps, "n_envs": n_envs, "steps": n_steps, **out}
 
 
 def main(argv=None) -> int:
@@ -140,13 +145,14 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=800)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    ap.add_argument("--substeps", type=int, default=1, help="steps of DT / k per step")
     a = ap.parse_args(argv)
     kw = {}
     for item in a.set:
         name, value = item.split("=", 1)
         kw[name] = float(value) if any(c in value for c in ".e") else int(value)
     init_taichi(a.threads)
-    print(json.dumps(diagnose(a.n, a.steps, **kw)))
+    print(json.dumps(diagnose(a.n, a.steps, substeps=a.substeps, **kw)))
     return 0
 
 

@@ -78,11 +78,11 @@ class Ours:
 
     _kernel = None
 
-    def __init__(self, model, n_envs: int, *, slope_deg: float = 0.0, friction: float, **kw):
+    def __init__(self, model, n_envs: int, *, slope_deg: float = 0.0, friction: float, dt=DT, **kw):
         from physics.api import BipedSim
 
         self.model = model
-        self.sim = BipedSim(model, n_envs, dt=DT, slope_deg=slope_deg, friction=friction, **kw)
+        self.sim = BipedSim(model, n_envs, dt=dt, slope_deg=slope_deg, friction=friction, **kw)
 
     def reset(self, base_pos, base_quat, joint_q, base_vel=None):
         """Every biped to one pose: base_pos (3,) m, base_quat (4,) wxyz, joint_q rad;
