@@ -61,6 +61,7 @@ def _episode_kernel():
         t0: ti.i32,
         n_steps: ti.i32,
     ):
+        ti.loop_config(block_dim=1)  # as physics.api.kernel_step and the runner's kernel
         for i_e in range(state.n_envs):
             for t in range(n_steps):
                 time = (t0 + t) * params.dt[None]

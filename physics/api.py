@@ -259,7 +259,9 @@ def _field_from(fld, arr):
 
 @ti.kernel
 def kernel_step(model: ti.template(), state: ti.template(), params: ti.template(), n_steps: ti.i32):
-    """Advance every biped by n_steps steps (one thread per biped)."""
+    """Advance every biped by n_steps steps (one thread per biped; one biped per task, as
+    the costs of bipeds differ: a flailing one's step is the PGS path)."""
+    ti.loop_config(block_dim=1)
     for i_e in range(state.n_envs):
         for _ in range(n_steps):
             func_step(model, state, params, i_e)

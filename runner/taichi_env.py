@@ -53,12 +53,23 @@ def fast_math() -> bool:
 
 
 def compile_options() -> dict:
-    """The ``ti.init`` options that decide what a kernel computes and how long it compiles,
-    for ``cpg`` and the benches alike: the arithmetic (``fast_math``) and no advanced IR
-    optimisation. Under IEEE arithmetic Taichi's advanced passes change no bit of a result
-    but are three quarters of the compile: the simple biped's episode kernel compiles in
-    26 s instead of 103 s, at the same speed (issue 22; bench/RESULTS.md, "Compile")."""
-    return {"fast_math": fast_math(), "advanced_optimization": False}
+    """The ``ti.init`` options that decide how kernels compile and run, for ``cpg`` and the
+    benches alike (issue 22; bench/RESULTS.md, "Issue 22, 2026-12-24"):
+
+    - ``fast_math``: the arithmetic (IEEE unless ``TI_FAST_MATH=1``);
+    - no advanced IR optimisation: under IEEE arithmetic Taichi's advanced passes change
+      no bit of a result but are three quarters of the compile (the simple biped's
+      episode kernel: 26 s instead of 103 s, at the same speed);
+    - no ``make_cpu_multithreading_loop``: that pass gives each thread at least 512
+      iterations of a parallel loop, so a loop over 512 bipeds or fewer (a paper-sized
+      population) ran on one thread. Without it the loop is cut into small tasks that
+      the threads take in turn; each biped still owns its iteration, so no bit changes.
+    """
+    return {
+        "fast_math": fast_math(),
+        "advanced_optimization": False,
+        "make_cpu_multithreading_loop": False,
+    }
 
 
 def _init(ti, n: int) -> None:

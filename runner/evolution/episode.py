@@ -386,6 +386,10 @@ def kernel_episode(
     With begin = 1 the launch first runs the warm-up and records the initial pose; other
     launches continue from the state left in the fields. Results in ``episode``.
     """
+    # One biped per task: the episodes' lengths differ by orders of magnitude, and the few
+    # that walk on are often neighbours (a genome's trials), so bigger tasks would leave
+    # one thread with all of them (issue 22). Scheduling only: no bit changes.
+    ti.loop_config(block_dim=1)
     for i_e in range(n_envs):
         y, bias, weight, rate, inp = ctrnn_kernels.func_load_network(
             net, i_e, settings.dt_net[None]
