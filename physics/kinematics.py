@@ -44,8 +44,8 @@ def func_skew(a):
 def func_mat3_mul(a, b):
     """a @ b of 3x3 matrices, each entry computed as Taichi's ``@`` does (the same
     operations in the same order, so the same IEEE bits), but written out: Taichi's own
-    builds its result element by element and took a quarter of the kernel's AST transform (issue
-    22, the warm start)."""
+    builds its result element by element and took a quarter of the kernel's AST
+    transform (issue 22, the warm start)."""
     zero = a[0, 0] * b[0, 0] * 0.0
     return mat3(
         [
