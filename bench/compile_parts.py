@@ -149,7 +149,7 @@ def main(argv=None) -> int:
     ap.add_argument("--n", type=int, default=1000, help="bipeds in the run-time profile")
     ap.add_argument("--warm", type=int, default=100, help="fused workload steps before it")
     ap.add_argument("--steps", type=int, default=50, help="steps profiled")
-    ap.add_argument("--sweeps", default="0,10,40", help="PGS sweep counts for the whole step")
+    ap.add_argument("--sweeps", default="5,10,40,100", help="PGS sweeps for the whole step")
     ap.add_argument("--no-compile", action="store_true", help="the run-time tables only")
     a = ap.parse_args(argv)
     import taichi as ti
