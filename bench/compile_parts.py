@@ -97,9 +97,11 @@ def _profile(ti, kernels, model, n: int, warm: int, steps: int, standing: bool, 
     sim = ours.sim
 
     @ti.kernel
-    def empty(state: ti.template()):
+    def empty(model: ti.template(), state: ti.template(), params: ti.template()):
         for i_e in range(state.n_envs):
             state.joint_torque[i_e, 0] += 0.0
+
+    launched = {**kernels, "empty launch": empty}
 
     def start():
         ours.reset(*model.standing_pose())
@@ -113,13 +115,9 @@ def _profile(ti, kernels, model, n: int, warm: int, steps: int, standing: bool, 
         for t in range(steps):
             sim.set_motors(work.targets(1, t0=warm + t)[:, 0, :])
             for name in kernel_names:
-                kernel = empty if name == "empty launch" else kernels[name]
                 ti.sync()
                 t0 = time.perf_counter()
-                if name == "empty launch":
-                    kernel(sim.state)
-                else:
-                    kernel(sim.model, sim.state, sim.params)
+                launched[name](sim.model, sim.state, sim.params)
                 ti.sync()
                 spent[name] += time.perf_counter() - t0
             # after the step: its contacts, and whether a motor is saturated or off (the
